@@ -1,0 +1,351 @@
+"""SharedController: one ``step()`` per control tick.
+
+It limits the user's command to the bounds before any blend (the velocity box, and the rate
+bounds along the user's own limited command, see :meth:`SharedController._limit_user`), runs the task and mode it was configured with, enforces level 0 on the output,
+and never raises inside the loop: untrusted inputs (NaN, infinity, a stale joystick) give a
+command that decelerates toward rest within the bounds and a recorded fault; a feature that is
+not seen fades its task out (over ``fade_time``) with a fault, without stopping the chair.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .activation import interval_activation, ramp
+from .blend.analytic import (
+    DoorwayAssistParams,
+    danger_assistance,
+    doorway_alpha,
+    doorway_blend,
+    linear_blend,
+    projection_blend,
+)
+from .features.corridor import CorridorFeatures, corridor_jacobian
+from .features.doorpost import DoorpostFeature
+from .frames import Mount
+from .haptics import ForceParams, force_feedback
+from .laws import (
+    CorridorLawGains,
+    DoorwayLawParams,
+    corridor_following,
+    corridor_following_printed,
+    doorway_passing,
+    doorway_passing_printed,
+)
+from .robot import Unicycle
+
+Array = NDArray[np.float64]
+
+TASK_MODES = {
+    "corridor_following": ("none", "autonomous", "analytic"),
+    "doorway_passing": ("none", "autonomous", "analytic"),
+    "navigation": ("none", "autonomous", "analytic", "analytic_uniform"),
+}
+
+
+@dataclass(frozen=True)
+class Interval:
+    """Activation interval of (4.3): hard limits lower < upper, safe interval inside."""
+
+    lower: float
+    lower_safe: float
+    upper_safe: float
+    upper: float
+
+    def activation(self, x: float) -> float:
+        return float(interval_activation(x, self.lower, self.lower_safe, self.upper_safe, self.upper))
+
+
+@dataclass(frozen=True)
+class CorridorAssist:
+    """Assisted corridor following (4.1): intervals of (4.3) for x_f and theta_m, gain lambda,
+    and the clearance activation that bounds the footprint (see :func:`footprint_clearance`)."""
+
+    x_f: Interval = Interval(-0.9, -0.3, 0.3, 0.9)
+    theta_m: Interval = Interval(-0.8, -0.55, -0.2, 0.3)
+    lam: float = 0.3
+    theta_m_star: float = 0.0
+    clearance_hard: float | None = None  # activation 1 at this footprint clearance [m]
+    clearance_safe: float | None = None  # activation 0 beyond this clearance [m]
+    width: float = 1.8  # corridor width the controller assumes (estimated at start, 4.1.5)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    task: str = "corridor_following"
+    mode: str = "analytic"
+    dt: float = 0.05
+    joystick_timeout: float = 0.5
+    fade_time: float = 0.5
+    v_star: float = 0.2
+    corridor_mount: Mount = Mount(l=0.4, w=0.32, h=0.8, theta=0.0, fov=np.deg2rad(85.0))
+    door_mount: Mount = Mount(l=0.0, w=-0.32, h=0.5, theta=-0.88, fov=np.deg2rad(100.0))
+    printed_laws: bool = False
+    corridor_law: CorridorLawGains = CorridorLawGains()
+    theta_m_star: float | None = None  # None: from the model's extrinsics
+    doorway_law: DoorwayLawParams = DoorwayLawParams()
+    corridor_assist: CorridorAssist = CorridorAssist()
+    doorway_assist: DoorwayAssistParams = DoorwayAssistParams()
+    fov_fade: float = 0.15  # a doorpost's weight fades over this angle before the image edge [rad]
+    force: ForceParams = ForceParams()
+    danger_min: float = 0.5  # d_A_min of (7.8), 7.3.1
+    danger_max: float = 3.0  # d_A_max of (7.8), 7.3.1
+
+    def __post_init__(self) -> None:
+        modes = TASK_MODES.get(self.task)
+        if modes is None:
+            raise ValueError(f"task: unknown task {self.task!r} (one of {', '.join(TASK_MODES)})")
+        if self.mode not in modes:
+            raise ValueError(f"mode: {self.mode!r} is not a mode of task {self.task!r} ({', '.join(modes)})")
+        if self.dt <= 0 or self.joystick_timeout <= 0 or self.fade_time <= 0:
+            raise ValueError("dt, joystick_timeout and fade_time must be positive")
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the controller receives each tick. ``v_op`` is the raw joystick command sampled at
+    ``joystick_t``; ``v_f`` is the part of it caused by the feedback force (passive form 4.10);
+    ``v_r`` and ``danger_distance`` feed the (7.7) sharing; ``confidence`` is P_g (7.2.3)."""
+
+    t: float
+    v_op: Array
+    joystick_t: float
+    corridor: CorridorFeatures | None = None
+    doorposts: tuple[DoorpostFeature, ...] = ()
+    v_f: Array | None = None
+    v_r: Array | None = None
+    danger_distance: float | None = None
+    confidence: float = 1.0
+
+
+@dataclass(frozen=True)
+class Command:
+    u: Array  # the command sent, inside level 0
+    assist: Array  # (alpha_v, alpha_omega) the mode applied
+    force: Array  # joystick force (f_x, f_y) [N]
+    u_blend: Array  # the blend's output before the level-0 clamp
+    v_op: Array  # the user's command as the blend received it (limited to level 0)
+    clamped: bool  # level 0 changed the blend's output
+    diagnostics: dict[str, float] = field(default_factory=dict)
+    faults: tuple[str, ...] = ()
+
+
+def _finite(*values) -> bool:
+    return all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in values if v is not None)
+
+
+class SharedController:
+    """Runs ``config.task`` in ``config.mode`` for a unicycle; holds u_prev and the latches."""
+
+    def __init__(self, config: ControllerConfig, robot: Unicycle | None = None) -> None:
+        self.config = config
+        self.robot = robot or Unicycle()
+        self.reset()
+
+    def reset(self, u0: Array | None = None) -> None:
+        self.u_prev = np.zeros(self.robot.m) if u0 is None else np.asarray(u0, dtype=float)
+        self._v_op_prev = self.u_prev.copy()
+        self._t_prev: float | None = None
+        self._corridor_seen = 1.0
+        self._corridor_last: CorridorFeatures | None = None
+        self._circular: dict[int, bool] = {}
+        self._hold: dict[int, float] = {}
+        self._target: int | None = None
+        self._last_level: dict[int, float] = {}
+
+    @property
+    def theta_m_star(self) -> float:
+        from .features.corridor import desired_theta_m
+
+        c = self.config
+        return desired_theta_m(c.corridor_mount) if c.theta_m_star is None else c.theta_m_star
+
+    # -- the tick ---------------------------------------------------------------------------
+    def step(self, obs: Observation) -> Command:
+        dt = self._tick(obs.t)
+        faults: list[str] = []
+        try:
+            if not _finite(obs.t, obs.v_op, obs.joystick_t, obs.v_f, obs.v_r, obs.confidence):
+                return self._safe(dt, "non_finite_input")
+            if obs.t - obs.joystick_t > self.config.joystick_timeout:
+                return self._safe(dt, "stale_joystick")
+            limits = self.robot.limits
+            v_op = self._limit_user(np.asarray(obs.v_op, dtype=float), dt)
+            u_blend, assist, force, diag = self._blend(obs, v_op, dt, faults)
+            if not _finite(u_blend, assist, force):
+                return self._safe(dt, "non_finite_output", faults)
+        except Exception as exc:  # the loop must never raise: record and stop safely
+            return self._safe(dt, f"internal_error:{type(exc).__name__}", faults)
+        u = limits.clamp(u_blend, self.u_prev, dt)
+        clamped = bool(np.any(np.abs(u - u_blend) > 1e-12))
+        self.u_prev = u
+        return Command(u, assist, force, u_blend, v_op, clamped, diag, tuple(faults))
+
+    def _limit_user(self, v_op: Array, dt: float) -> Array:
+        """The user's command inside the velocity box, rate-limited along its own history.
+
+        Limiting it around u_prev instead (level 0 of the output) would feed the blend's own
+        output back as the user's wish: under a partial assistance A the blend then settles at
+        omega_r + (1 - A) du dt / A instead of (1 - A) omega_op + A omega_r, so the robot keeps
+        the turn it started (seen in the 4.2.3 runs). When nothing is active the output equals
+        this command, which moves by at most du dt per tick like any level-0 command.
+        """
+        lim = self.robot.limits
+        step = lim.du_max * dt
+        v = np.clip(np.clip(v_op, lim.u_min, lim.u_max), self._v_op_prev - step, self._v_op_prev + step)
+        self._v_op_prev = v
+        return v
+
+    def _tick(self, t: float) -> float:
+        dt = self.config.dt
+        if self._t_prev is not None and np.isfinite(t) and 0 < t - self._t_prev < 10 * self.config.dt:
+            dt = t - self._t_prev
+        if np.isfinite(t):
+            self._t_prev = t
+        return dt
+
+    def _safe(self, dt: float, fault: str, faults: list[str] | None = None) -> Command:
+        u = self.robot.limits.decelerate(self.u_prev, dt)
+        self.u_prev = u
+        zero = np.zeros(self.robot.m)
+        return Command(u, zero, zero, u, zero, False, {}, tuple((faults or []) + [fault]))
+
+    # -- modes ------------------------------------------------------------------------------
+    def _blend(self, obs: Observation, v_op: Array, dt: float, faults: list[str]):
+        c = self.config
+        zero = np.zeros(2)
+        if c.mode == "none":
+            return v_op, zero, zero, {}
+        if c.task == "corridor_following":
+            return self._corridor(obs, v_op, dt, faults)
+        if c.task == "doorway_passing":
+            return self._doorway(obs, v_op, faults)
+        return self._navigation(obs, v_op, faults)
+
+    def _corridor_features(self, obs: Observation, dt: float, faults: list[str]) -> CorridorFeatures | None:
+        """Latest trusted corridor features, and the visibility weight that fades the task."""
+        f = obs.corridor
+        seen = f is not None and f.valid and _finite(f.x_f, f.theta_m, f.y_f)
+        step = dt / self.config.fade_time
+        self._corridor_seen = float(np.clip(self._corridor_seen + (step if seen else -step), 0.0, 1.0))
+        if seen:
+            self._corridor_last = f
+        else:
+            faults.append("corridor_features_lost")
+        return self._corridor_last
+
+    def _corridor(self, obs: Observation, v_op: Array, dt: float, faults: list[str]):
+        c = self.config
+        f = self._corridor_features(obs, dt, faults)
+        seen = self._corridor_seen
+        if f is None:
+            return (v_op if c.mode == "analytic" else np.array([c.v_star, 0.0])), np.zeros(2), np.zeros(2), {}
+        if c.mode == "autonomous":
+            if c.printed_laws:
+                w = corridor_following_printed(f, c.corridor_mount, c.v_star, c.corridor_law.lam, self.theta_m_star)
+            else:
+                w = corridor_following(f, c.corridor_mount, c.v_star, self.theta_m_star, c.corridor_law)
+            u = np.array([c.v_star, seen * w])
+            return u, np.array([0.0, 1.0]) * seen, np.zeros(2), {"omega_r": w, "visibility": seen}
+        a = c.corridor_assist
+        J = corridor_jacobian(f, c.corridor_mount)
+        e = np.array([f.x_f, f.theta_m - a.theta_m_star])
+        h_xf, h_tm = a.x_f.activation(f.x_f), a.theta_m.activation(f.theta_m)
+        h_cl = self._clearance_activation(f)
+        h = seen * np.array([h_xf, max(h_tm, h_cl)])
+        blend = projection_blend(v_op, J, e, h, a.lam, obs.v_f)
+        force = force_feedback(blend.u, v_op, blend.JpJ, c.force)
+        diag = {"h_xf": h[0], "h_theta_m": h[1], "h_clearance": h_cl, "v_r": blend.v_r[0],
+                "omega_r": blend.v_r[1], "visibility": seen}
+        return blend.u, np.clip(np.diag(blend.JpJ), 0.0, 1.0), force, diag
+
+    def _clearance_activation(self, f: CorridorFeatures) -> float:
+        a = self.config.corridor_assist
+        if a.clearance_hard is None or a.clearance_safe is None:
+            return 0.0
+        d = footprint_clearance(f, self.config.corridor_mount, self.robot, a.width)
+        return float(ramp(d, a.clearance_safe, a.clearance_hard))
+
+    def _doorway(self, obs: Observation, v_op: Array, faults: list[str]):
+        """(3.30) alone (autonomous) or shared by (4.13) with alpha per doorpost, largest used."""
+        c = self.config
+        law = doorway_passing_printed if c.printed_laws else doorway_passing
+        seen = [f for f in obs.doorposts if f.valid and _finite(f.phi_d, f.r) and f.r > 0]
+        if c.mode == "autonomous":
+            # the autonomous law servos one doorpost: the nearest at its first sighting (3.3)
+            if self._target is None and seen:
+                self._target = min(seen, key=lambda f: f.r).ident
+            seen = [f for f in seen if f.ident == self._target]
+        best = None
+        for f in seen:
+            was_circular = self._circular.get(f.ident, False)
+            out = law(f, c.door_mount, c.doorway_law, was_circular)
+            self._circular[f.ident] = out.circular
+            alpha, a_i, a_l = doorway_alpha(f.r, out.error, self._hold.get(f.ident), c.doorway_assist)
+            if not out.circular:
+                self._last_level[f.ident] = a_l
+            elif not was_circular and not c.printed_laws:
+                # (4.16): alpha_L keeps the value it had when r reached m, before the switch
+                self._hold[f.ident] = self._last_level.get(f.ident, a_l)
+                alpha, a_i, a_l = doorway_alpha(f.r, out.error, self._hold[f.ident], c.doorway_assist)
+            elif not was_circular:
+                self._hold[f.ident] = a_l
+            if not c.printed_laws:
+                alpha *= doorpost_weight(f, c.door_mount, c.fov_fade)
+            if best is None or alpha > best[0]:
+                best = (alpha, a_i, a_l, out, f)
+        if best is None:
+            faults.append("doorpost_not_seen")
+            u = np.array([c.v_star, 0.0]) if c.mode == "autonomous" else v_op
+            return u, np.zeros(2), np.zeros(2), {}
+        alpha, a_i, a_l, out, f = best
+        v = c.v_star if c.mode == "autonomous" else float(np.exp(-alpha) * v_op[0])
+        omega_r = out.omega_at(v)
+        diag = {"alpha": alpha, "alpha_I": a_i, "alpha_L": a_l, "omega_r": omega_r, "phi_d": f.phi_d,
+                "phi_star": out.phi_star, "phi_error": out.error, "r": f.r, "circular": out.branch}
+        if c.mode == "autonomous":
+            return np.array([c.v_star, omega_r]), np.array([0.0, 1.0]), np.zeros(2), diag
+        # omega_r is computed for the speed (4.13a) actually drives, exp(-alpha) v_op
+        u = doorway_blend(v_op, omega_r, alpha)
+        return u, np.array([1.0 - np.exp(-alpha), alpha]), np.zeros(2), diag
+
+    def _navigation(self, obs: Observation, v_op: Array, faults: list[str]):
+        """(7.7) with A from the distance to danger (7.8)-(7.9), scaled by P_g (7.2.3)."""
+        c = self.config
+        if obs.v_r is None or obs.danger_distance is None or not _finite(obs.danger_distance):
+            faults.append("no_robot_command")
+            return v_op, np.zeros(2), np.zeros(2), {}
+        v_r = np.asarray(obs.v_r, dtype=float)
+        if c.mode == "autonomous":
+            return v_r, np.ones(2), np.zeros(2), {}
+        A = danger_assistance(obs.danger_distance, c.danger_min, c.danger_max, c.mode == "analytic_uniform",
+                              obs.confidence)
+        return linear_blend(v_op, v_r, A), A, np.zeros(2), {"alpha_v": A[0], "alpha_omega": A[1]}
+
+
+def doorpost_weight(f: DoorpostFeature, mount: Mount, fade: float) -> float:
+    """How much a doorpost counts in the assisted doorway (corrects 4.2.2): its weight fades
+    over ``fade`` rad before the edge of the field of view, and as it falls behind the wheel
+    axis (bearing beyond -+pi/2 from the heading), where driving forward cannot hit it. As
+    printed, a doorpost behind the camera still counts and the blend can settle circling it."""
+    in_view = float(ramp(abs(f.phi_d), mount.fov / 2, mount.fov / 2 - fade))
+    bearing = abs(float(np.arctan2(np.sin(mount.theta - f.phi_d), np.cos(mount.theta - f.phi_d))))
+    ahead = float(ramp(bearing, np.pi / 2 + 2 * fade, np.pi / 2))
+    return in_view * ahead
+
+
+def footprint_clearance(f: CorridorFeatures, mount: Mount, robot: Unicycle, width: float) -> float:
+    """Smallest distance from the footprint's corners to the walls, reconstructed from the
+    features with the controller's model: psi = atan(x_f), the camera's lateral offset from
+    tan theta_m = -y_c / (h cos psi) (the median-line geometry of 3.2.1), then the robot pose
+    relative to the centre line and its corners."""
+    psi = float(np.arctan(f.x_f))
+    y_cam = -mount.h * np.cos(psi) * np.tan(f.theta_m)
+    th = psi - mount.theta
+    y = y_cam - (mount.l * np.sin(th) + mount.w * np.cos(th))
+    corners = robot.footprint.corners()
+    ys = y + corners[:, 0] * np.sin(th) + corners[:, 1] * np.cos(th)
+    return float(np.min(width / 2 - np.abs(ys)))

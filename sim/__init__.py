@@ -1,0 +1,1 @@
+"""Simulator: true geometry, sensors and the closed loop around qpctl."""

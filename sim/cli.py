@@ -1,0 +1,60 @@
+"""The ``asc`` command line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from .config import CONFIGS, ConfigError, load_scenario
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, help="Assistive shared control: run scenarios.")
+
+DEFAULT_SCENARIO = CONFIGS / "scenarios" / "assisted_corridor_drift.yaml"
+
+
+def _fail(msg: str) -> None:
+    typer.echo(f"error: {msg}", err=True)
+    raise typer.Exit(2)
+
+
+@app.callback()
+def main() -> None:
+    """Assistive shared control (thesis chapters 3, 4 and 7)."""
+
+
+@app.command()
+def run(
+    scenario: Path = typer.Argument(DEFAULT_SCENARIO, help="scenario YAML"),
+    mode: Optional[str] = typer.Option(None, help="override the scenario's mode"),
+    seed: Optional[int] = typer.Option(None, help="override the scenario's seed"),
+    out: Path = typer.Option(Path("out"), help="output folder"),
+    figure: bool = typer.Option(True, help="write figure.png"),
+) -> None:
+    """Run SCENARIO and write OUT/result.json, OUT/trajectory.csv and OUT/figure.png."""
+    from rich.progress import Progress
+
+    from .report import plot, write_result, write_trajectory
+    from .runner import prepare, simulate
+
+    try:
+        scn, base = load_scenario(scenario)
+        setup = prepare(scn, base, mode, seed)
+    except ConfigError as exc:
+        _fail(str(exc))
+    with Progress(transient=True) as bar:
+        task = bar.add_task(scn.name, total=scn.duration)
+        result = simulate(setup, progress=lambda t: bar.update(task, completed=t))
+    try:
+        write_result(result, out)
+        write_trajectory(result, out)
+        if figure:
+            plot(result, out)
+    except OSError as exc:
+        _fail(f"cannot write results to {out}: {exc.strerror}")
+    m = result.result["metrics"]
+    typer.echo(json.dumps({"scenario": scn.name, "mode": setup.scenario.mode, "collisions": m["collisions"],
+                           "min_clearance": round(m["min_clearance"], 4), "bound_violations": m["bound_violations"],
+                           "reached_goal": m["reached_goal"], "out": str(out)}))

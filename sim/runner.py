@@ -1,0 +1,187 @@
+"""The tick loop: true-geometry sensors -> user -> SharedController -> exact unicycle integration.
+
+Features come from the actual pose and the true cameras; the controller sees only its own model
+of the cameras (with the scenario's calibration errors). Nothing integrates an interaction matrix.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from qpctl.controller import Command, ControllerConfig, Observation, SharedController
+from qpctl.features.corridor import CorridorFeatures
+from qpctl.frames import Mount
+from qpctl.robot import Unicycle
+
+from . import sensors
+from .config import Scenario, load_controller, load_robot
+from .geometry import footprint_world, polygon_point_distance, polygon_segment_distance
+from .metrics import summarise
+from .users import make_user
+from .world import Door, World
+
+Array = NDArray[np.float64]
+
+COLUMNS = (
+    "t,x,y,theta,v,omega,v_op,omega_op,v_op_raw,omega_op_raw,alpha_v,alpha_omega,"
+    "v_blend,omega_blend,x_f,theta_m,h_xf,h_theta_m,phi_d,phi_error,r,phi_star,alpha,alpha_I,alpha_L,"
+    "circular,r_true,f_x,f_y,clearance,door_clearance,clamped,bound_violation,solve_us,faults"
+).split(",")
+
+
+@dataclass(frozen=True)
+class Setup:
+    scenario: Scenario
+    world: World
+    robot: Unicycle
+    cameras: dict[str, Mount]
+    models: dict[str, Mount]
+    controller: ControllerConfig
+    door: Door | None
+
+
+@dataclass
+class Run:
+    setup: Setup
+    rows: dict[str, np.ndarray]
+    result: dict
+
+
+def prepare(scn: Scenario, base: Path, mode: str | None = None, seed: int | None = None) -> Setup:
+    if mode is not None or seed is not None:
+        scn = Scenario.model_validate({**scn.model_dump(), **({"mode": mode} if mode else {}),
+                                       **({"seed": seed} if seed is not None else {})})
+    world = World.from_spec(scn.world)
+    robot, cams, models = load_robot(scn.robot, base)
+    door = world.first_door_ahead(scn.robot.start[0]) if scn.task == "doorway_passing" else None
+    ctrl = load_controller(scn, base, robot, models)
+    if door is not None:
+        ctrl = replace(ctrl, door_mount=models["door_left" if door.side == "left" else "door_right"])
+    return Setup(scn, world, robot, cams, models, ctrl, door)
+
+
+def clearances(setup: Setup, pose: Array) -> tuple[float, float]:
+    """Smallest footprint distance to any wall segment or doorpost, and to the task's door posts."""
+    poly = footprint_world(pose, setup.robot.footprint.corners())
+    d = min((polygon_segment_distance(poly, s[:2], s[2:]) for s in setup.world.segments), default=np.inf)
+    posts = setup.world.doorposts()
+    d = min([d] + [polygon_point_distance(poly, p) for p in posts])
+    dd = min((polygon_point_distance(poly, p) for p in setup.door.posts), default=np.inf) if setup.door else np.inf
+    return float(d), float(dd)
+
+
+def observe(setup: Setup, t: float, pose: Array, v_op: Array) -> Observation:
+    corridor: CorridorFeatures = sensors.corridor_features(pose, setup.cameras["corridor"], setup.world.width)
+    posts = ()
+    if setup.door is not None:
+        role = "door_left" if setup.door.side == "left" else "door_right"
+        cam, model = setup.cameras[role], setup.models[role]
+        posts = tuple(
+            _measured(sensors.doorpost_feature(pose, cam, p, ident=i), cam.h, model.h)
+            for i, p in enumerate(setup.door.posts)
+        )
+    return Observation(t=t, v_op=v_op, joystick_t=t, corridor=corridor, doorposts=posts)
+
+
+def _measured(f, h_true: float, h_model: float):
+    """The doorpost as the controller measures it: r comes from the image row through the
+    model's height, r = h / (y_P cos phi_d) (3.17), so an error on h scales r by h_model / h."""
+    return replace(f, r=f.r * h_model / h_true) if f.valid else f
+
+
+def door_crossed(setup: Setup, pose: Array) -> bool:
+    """The chair's reference point is on the door's wall line or beyond it, between the posts:
+    it is in front of the doorway (where the autonomous doorway task ends, as the thesis's
+    servoing does)."""
+    d = setup.door
+    if d is None:
+        return False
+    inside = d.at - d.width / 2 <= pose[0] <= d.at + d.width / 2
+    return bool(inside and _beyond(d, pose) >= 0.0)
+
+
+def _beyond(d: Door, pose: Array) -> float:
+    """How far the reference point is past the door's wall line, out of the corridor [m]."""
+    return float(pose[1] - d.wall_y if d.side == "left" else d.wall_y - pose[1])
+
+
+THROUGH_DEPTH = 1.0  # m past the wall line: a shared-control run has gone through the door
+
+
+def _finished(setup: Setup, pose: Array, crossed: bool) -> bool:
+    if pose[0] > setup.world.length:
+        return True
+    if setup.door is None or not crossed:
+        return False
+    return setup.scenario.mode == "autonomous" or _beyond(setup.door, pose) >= THROUGH_DEPTH
+
+
+def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | None = None,
+             progress: Callable[[float], None] | None = None) -> Run:
+    """Run the scenario; ``tamper`` may replace an observation (fault-injection tests)."""
+    scn = setup.scenario
+    rng = np.random.default_rng(scn.seed)
+    goal = np.array(scn.user.goal if scn.user.goal is not None else (setup.world.length - 2.0, 0.0))
+    user = make_user(scn.user.model, scn.user.params, goal, rng, scn.duration)
+    ctrl = SharedController(setup.controller, setup.robot)
+    pose = np.array(scn.robot.start, dtype=float)
+    n = int(round(scn.duration / scn.dt))
+    rows: dict[str, list] = {c: [] for c in COLUMNS}
+    u_prev = np.zeros(2)
+    crossed = False
+    for k in range(n + 1):
+        t = k * scn.dt
+        v_int = user.intended(t, pose)
+        obs = observe(setup, t, pose, v_int)
+        if tamper is not None:
+            obs = tamper(k, obs)
+        t0 = time.perf_counter()
+        cmd = ctrl.step(obs)
+        solve_us = (time.perf_counter() - t0) * 1e6
+        lo, hi = setup.robot.limits.level0_box(u_prev, scn.dt)
+        violation = bool(np.any(cmd.u < lo - 1e-9) or np.any(cmd.u > hi + 1e-9))
+        clear, door_clear = clearances(setup, pose)
+        _record(rows, t, pose, obs, cmd, v_int, clear, door_clear, violation, solve_us, _true_r(setup, pose))
+        crossed = crossed or door_crossed(setup, pose)
+        if _finished(setup, pose, crossed):
+            break
+        pose = setup.robot.integrate(pose, cmd.u, scn.dt)
+        u_prev = cmd.u
+        if progress is not None:
+            progress(t)
+    arrays = {c: np.asarray(v) for c, v in rows.items()}
+    return Run(setup, arrays, summarise(setup, arrays, goal, crossed))
+
+
+def _true_r(setup: Setup, pose: Array) -> float:
+    """True distance from the door camera to the task door's near post, r of (3.15a)."""
+    if setup.door is None:
+        return np.nan
+    cam = setup.cameras["door_left" if setup.door.side == "left" else "door_right"]
+    c = cam.world_pose(pose)
+    return float(np.hypot(*(setup.door.posts[0] - c[:2])))
+
+
+def _record(rows, t, pose, obs: Observation, cmd: Command, v_int, clear, door_clear, violation, solve_us,
+            r_true) -> None:
+    f = obs.corridor
+    d = cmd.diagnostics
+    vals = dict(
+        t=t, x=pose[0], y=pose[1], theta=pose[2], v=cmd.u[0], omega=cmd.u[1], v_op=cmd.v_op[0],
+        omega_op=cmd.v_op[1], v_op_raw=obs.v_op[0], omega_op_raw=obs.v_op[1], alpha_v=cmd.assist[0],
+        alpha_omega=cmd.assist[1], v_blend=cmd.u_blend[0], omega_blend=cmd.u_blend[1],
+        x_f=f.x_f if f is not None and f.valid else np.nan, theta_m=f.theta_m if f is not None and f.valid else np.nan,
+        h_xf=d.get("h_xf", 0.0), h_theta_m=d.get("h_theta_m", 0.0), phi_d=d.get("phi_d", np.nan), phi_error=d.get("phi_error", np.nan),
+        r=d.get("r", np.nan), phi_star=d.get("phi_star", np.nan), alpha=d.get("alpha", 0.0),
+        alpha_I=d.get("alpha_I", 0.0), alpha_L=d.get("alpha_L", 0.0), circular=d.get("circular", 0.0), r_true=r_true, f_x=cmd.force[0], f_y=cmd.force[1],
+        clearance=clear, door_clearance=door_clear, clamped=float(cmd.clamped), bound_violation=float(violation),
+        solve_us=solve_us, faults=";".join(cmd.faults),
+    )
+    for c in COLUMNS:
+        rows[c].append(vals[c])
