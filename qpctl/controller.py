@@ -61,16 +61,16 @@ class Interval:
 
 @dataclass(frozen=True)
 class CorridorAssist:
-    """Assisted corridor following (4.1): intervals of (4.3) for x_f and theta_m, gain lambda,
-    and the clearance activation that bounds the footprint (see :func:`footprint_clearance`)."""
+    """Assisted corridor following (4.1): intervals of (4.3) for x_f and theta_m, gain lambda.
+    ``plain_inverse`` replaces the continuous inverse (4.4) by pinv(H J) H of (4.1), for
+    comparison only."""
 
     x_f: Interval = Interval(-0.9, -0.3, 0.3, 0.9)
     theta_m: Interval = Interval(-0.8, -0.55, -0.2, 0.3)
     lam: float = 0.3
     theta_m_star: float = 0.0
-    clearance_hard: float | None = None  # activation 1 at this footprint clearance [m]
-    clearance_safe: float | None = None  # activation 0 beyond this clearance [m]
-    width: float = 1.8  # corridor width the controller assumes (estimated at start, 4.1.5)
+    plain_inverse: bool = False
+    metric: tuple[float, float] = (1.0, 1.0)  # weights of (v, omega) in the inverses, see projection_blend
 
 
 @dataclass(frozen=True)
@@ -181,6 +181,9 @@ class SharedController:
             return self._safe(dt, f"internal_error:{type(exc).__name__}", faults)
         u = limits.clamp(u_blend, self.u_prev, dt)
         clamped = bool(np.any(np.abs(u - u_blend) > 1e-12))
+        if "share" in diag:
+            # the force points along the correction actually applied, after the clamp
+            force = force_feedback(u, v_op, diag["share"], self.config.force)
         self.u_prev = u
         return Command(u, assist, force, u_blend, v_op, clamped, diag, tuple(faults))
 
@@ -253,21 +256,11 @@ class SharedController:
         a = c.corridor_assist
         J = corridor_jacobian(f, c.corridor_mount)
         e = np.array([f.x_f, f.theta_m - a.theta_m_star])
-        h_xf, h_tm = a.x_f.activation(f.x_f), a.theta_m.activation(f.theta_m)
-        h_cl = self._clearance_activation(f)
-        h = seen * np.array([h_xf, max(h_tm, h_cl)])
-        blend = projection_blend(v_op, J, e, h, a.lam, obs.v_f)
-        force = force_feedback(blend.u, v_op, blend.JpJ, c.force)
-        diag = {"h_xf": h[0], "h_theta_m": h[1], "h_clearance": h_cl, "v_r": blend.v_r[0],
-                "omega_r": blend.v_r[1], "visibility": seen}
-        return blend.u, np.clip(np.diag(blend.JpJ), 0.0, 1.0), force, diag
-
-    def _clearance_activation(self, f: CorridorFeatures) -> float:
-        a = self.config.corridor_assist
-        if a.clearance_hard is None or a.clearance_safe is None:
-            return 0.0
-        d = footprint_clearance(f, self.config.corridor_mount, self.robot, a.width)
-        return float(ramp(d, a.clearance_safe, a.clearance_hard))
+        h = seen * np.array([a.x_f.activation(f.x_f), a.theta_m.activation(f.theta_m)])
+        blend = projection_blend(v_op, J, e, h, a.lam, obs.v_f, plain=a.plain_inverse, metric=np.array(a.metric))
+        diag = {"h_xf": h[0], "h_theta_m": h[1], "v_r": blend.v_r[0], "omega_r": blend.v_r[1],
+                "visibility": seen, "share": float(np.linalg.norm(blend.JpJ, 2))}
+        return blend.u, np.clip(np.diag(blend.JpJ), 0.0, 1.0), np.zeros(2), diag
 
     def _doorway(self, obs: Observation, v_op: Array, faults: list[str]):
         """(3.30) alone (autonomous) or shared by (4.13) with alpha per doorpost, largest used."""
@@ -335,17 +328,3 @@ def doorpost_weight(f: DoorpostFeature, mount: Mount, fade: float) -> float:
     bearing = abs(float(np.arctan2(np.sin(mount.theta - f.phi_d), np.cos(mount.theta - f.phi_d))))
     ahead = float(ramp(bearing, np.pi / 2 + 2 * fade, np.pi / 2))
     return in_view * ahead
-
-
-def footprint_clearance(f: CorridorFeatures, mount: Mount, robot: Unicycle, width: float) -> float:
-    """Smallest distance from the footprint's corners to the walls, reconstructed from the
-    features with the controller's model: psi = atan(x_f), the camera's lateral offset from
-    tan theta_m = -y_c / (h cos psi) (the median-line geometry of 3.2.1), then the robot pose
-    relative to the centre line and its corners."""
-    psi = float(np.arctan(f.x_f))
-    y_cam = -mount.h * np.cos(psi) * np.tan(f.theta_m)
-    th = psi - mount.theta
-    y = y_cam - (mount.l * np.sin(th) + mount.w * np.cos(th))
-    corners = robot.footprint.corners()
-    ys = y + corners[:, 0] * np.sin(th) + corners[:, 1] * np.cos(th)
-    return float(np.min(width / 2 - np.abs(ys)))

@@ -38,14 +38,13 @@ class ForceParams:
     u_scale: tuple[float, float] = (1.0, 1.0)
 
 
-def force_feedback(u: Array, v_op: Array, JpJ: Array, params: ForceParams) -> Array:
+def force_feedback(u: Array, v_op: Array, share: float, params: ForceParams) -> Array:
     """Corrected (4.8): the size is alpha_F f_max times the share of control the task takes
-    (the spectral norm of J^(+H) J, 0 when safe and 1 under full control), capped at ``cap``;
-    the direction is that of the corrective velocity u - v_op in stick units, so the force
-    always pushes the stick toward the command the blend applies."""
+    (``share``: the spectral norm of J^(+H) J, 0 when safe and 1 under full control), capped at
+    ``cap``; the direction is that of the corrective velocity u - v_op in stick units, so the
+    force always pushes the stick toward the command the robot applies."""
     correction = (np.asarray(u) - np.asarray(v_op)) / np.asarray(params.u_scale)
     norm = float(np.linalg.norm(correction))
-    share = float(np.linalg.norm(JpJ, 2))
     if norm < 1e-12 or share < 1e-12:
         return np.zeros(2)
     size = min(params.alpha_F * params.f_max * min(share, 1.0), params.cap)

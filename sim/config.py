@@ -181,8 +181,8 @@ class CorridorAssistSpec(Strict):
     margin_act: float = Field(0.30, ge=0)
     margins_from_footprint: bool = True
     heading_allowance: float = Field(0.3, ge=0)
-    clearance_hard: float | None = Field(0.05, ge=0)
-    clearance_safe: float | None = Field(0.3, ge=0)
+    plain_inverse: bool = False
+    metric: tuple[float, float] = (1.0, 1.0)
     width: float | None = Field(None, gt=0)  # None: the scenario's corridor width
 
 
@@ -340,9 +340,8 @@ def load_controller(scn: Scenario, base: Path, robot: Unicycle, models: dict[str
         theta_m=tm,
         lam=a.lam,
         theta_m_star=tm_star,
-        clearance_hard=a.clearance_hard,
-        clearance_safe=a.clearance_safe,
-        width=width,
+        plain_inverse=a.plain_inverse,
+        metric=tuple(a.metric),
     )
     return _build(
         ControllerConfig,

@@ -19,13 +19,15 @@ def contact_events(clearance: np.ndarray) -> int:
     return int(np.sum(touching[1:] & ~touching[:-1]) + (1 if touching.size and touching[0] else 0))
 
 
-def summarise(setup: "Setup", rows: dict[str, np.ndarray], goal: np.ndarray, door_crossed: bool = False) -> dict:
+def summarise(setup: "Setup", rows: dict[str, np.ndarray], goal: np.ndarray, door_passed: bool = False) -> dict:
+    """``door_passed``: the doorway task's success (in front of the doorway for the autonomous
+    law, through it for a shared mode), decided by the runner."""
     scn = setup.scenario
     t, x, y, th = rows["t"], rows["x"], rows["y"], rows["theta"]
     dt = scn.dt
     dist_goal = np.hypot(x - goal[0], y - goal[1])
     reached = np.nonzero(dist_goal <= 0.5)[0]
-    passed = door_crossed
+    passed = door_passed
     gap = np.hypot(rows["v_op_raw"] - rows["v"], rows["omega_op_raw"] - rows["omega"])
     faults = Counter(f for row in rows["faults"] for f in str(row).split(";") if f)
     solve = rows["solve_us"]

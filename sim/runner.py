@@ -156,7 +156,8 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
         if progress is not None:
             progress(t)
     arrays = {c: np.asarray(v) for c, v in rows.items()}
-    return Run(setup, arrays, summarise(setup, arrays, goal, crossed))
+    through = crossed and (scn.mode == "autonomous" or _beyond(setup.door, pose) >= THROUGH_DEPTH)
+    return Run(setup, arrays, summarise(setup, arrays, goal, through))
 
 
 def _true_r(setup: Setup, pose: Array) -> float:

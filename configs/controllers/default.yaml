@@ -20,9 +20,11 @@ corridor_assist:               # assisted corridor following (4.1.5)
   margin_act: 0.15             # m; 4.1.5 uses 0.30, which leaves no safe interval once the
                                # margins come from the footprint (ours)
   margins_from_footprint: true # margins from the footprint and heading allowance (ours)
+  plain_inverse: false         # true: pinv(H J) H of (4.1) instead of (4.4), for comparison
+  metric: [10.0, 1.0]          # weights of (v, omega) in the inverses: correct with omega before
+                               # taking the forward speed away; [1, 1] is (4.4) as printed and can
+                               # freeze a chair that a user keeps turning toward the wall (ours)
   heading_allowance: 0.3       # rad, heading the footprint margins allow for (ours)
-  clearance_hard: 0.05         # m, footprint-to-wall clearance of full activation (ours)
-  clearance_safe: 0.30         # m, clearance beyond which the clearance term is 0 (ours)
 doorway_assist:                # assisted doorway (4.2.3)
   r_s: 0.8                     # m (4.2.3)
   r_u: 0.1                     # m (4.2.3)

@@ -9,7 +9,7 @@ mode: autonomous
 world:
   corridor: {width: 2.0, length: 30.0}
 robot:
-  start: [1.0, -0.303165, 0.148890]
+  start: [1.0, -0.3031610, 0.1488899]
   cameras:
     corridor: {l: 0.0, w: 0.0, h: 0.5, theta: 0.0, fov_deg: 120}
 controller:

@@ -9,7 +9,7 @@ mode: autonomous
 world:
   corridor: {width: 2.0, length: 30.0}
 robot:
-  start: [1.0, 0.402475, -0.785398]
+  start: [1.0, 0.4024614, -0.7853982]
   cameras:
     corridor: {l: 0.5, w: 0.5, h: 0.5, theta: 0.0, fov_deg: 120}
 controller:

@@ -1,0 +1,1 @@
+"""Blends of the user's and the robot's commands: analytic (thesis) forms."""

@@ -26,10 +26,22 @@ class ProjectionBlend:
     JpJ: Array  # J^(+H) J, the share of control the task takes (4.1.3)
 
 
-def projection_blend(v_op: Array, J: Array, e: Array, h: Array, lam: float, v_f: Array | None = None) -> ProjectionBlend:
+def projection_blend(v_op: Array, J: Array, e: Array, h: Array, lam: float, v_f: Array | None = None,
+                     plain: bool = False, metric: Array | None = None) -> ProjectionBlend:
     """(4.6)-(4.7), or (4.10) when ``v_f`` (the velocity the feedback force puts on the stick)
-    is given: u = P (v_op - v_f) - lambda J^(+H) e."""
-    Jp = continuous_pinv(J, h)
+    is given: u = P (v_op - v_f) - lambda J^(+H) e.
+
+    ``metric`` (diagonal, per command component) makes every pseudo-inverse in (4.4) the
+    minimum-norm one for ||u||^2_M, i.e. J^(+H)_M = S (J S)^(+H) with S = M^(-1/2); the
+    projector stays a projector, equals I at H = 0 and J^(+H) J = I at full rank whatever M.
+    A metric heavy on v makes a partially active task correct with omega before it takes the
+    user's forward speed away (see ``CorridorAssist.metric``). ``plain`` uses pinv(H J) H of
+    (4.1) in place of J^(+H), whose jumps when a feature's activation leaves 0 the continuous
+    inverse removes (kept for comparison)."""
+    S = np.ones(J.shape[1]) if metric is None else 1.0 / np.sqrt(np.asarray(metric, dtype=float))
+    Js = J * S
+    Jp = np.linalg.pinv(np.diag(h) @ Js, rcond=1e-10) @ np.diag(h) if plain else continuous_pinv(Js, h)
+    Jp = S[:, None] * Jp
     JpJ = Jp @ J
     P = np.eye(J.shape[1]) - JpJ
     v_r = -lam * (Jp @ e)
