@@ -10,7 +10,8 @@ import typer
 
 from .config import CONFIGS, ConfigError, load_scenario
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, help="Assistive shared control: run scenarios.")
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Assistive shared control: run scenarios.")
 
 DEFAULT_SCENARIO = CONFIGS / "scenarios" / "assisted_corridor_drift.yaml"
 

@@ -130,7 +130,7 @@ class RobotSpec(Strict):
 
 
 class UserSpec(Strict):
-    model: Literal["ideal", "drift", "jerky", "constant"] = "ideal"
+    model: Literal["ideal", "drift", "jerky", "weak_right", "constant"] = "ideal"
     params: dict[str, float] = {}
     goal: tuple[float, float] | None = None
 

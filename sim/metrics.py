@@ -19,6 +19,18 @@ def contact_events(clearance: np.ndarray) -> int:
     return int(np.sum(touching[1:] & ~touching[:-1]) + (1 if touching.size and touching[0] else 0))
 
 
+def user_exertion(model: str, params: dict, rows: dict[str, np.ndarray], dt: float) -> float:
+    """7.3.1's measure for a weak-right user: sum of |omega_intended - omega_th| dt over the ticks
+    where the intended omega is below omega_th (rad); for other users the summed gap between
+    the intended command and the command applied, ||v_int - u|| dt."""
+    if model == "weak_right":
+        th = params.get("omega_th", -0.1)
+        w = rows["omega_int"]
+        return float(np.sum(np.where(w < th, th - w, 0.0)) * dt)
+    gap = np.hypot(rows["v_int"] - rows["v"], rows["omega_int"] - rows["omega"])
+    return float(np.sum(gap) * dt)
+
+
 def summarise(setup: "Setup", rows: dict[str, np.ndarray], goal: np.ndarray, door_passed: bool = False) -> dict:
     """``door_passed``: the doorway task's success (in front of the doorway for the autonomous
     law, through it for a shared mode), decided by the runner."""
@@ -28,13 +40,13 @@ def summarise(setup: "Setup", rows: dict[str, np.ndarray], goal: np.ndarray, doo
     dist_goal = np.hypot(x - goal[0], y - goal[1])
     reached = np.nonzero(dist_goal <= 0.5)[0]
     passed = door_passed
-    gap = np.hypot(rows["v_op_raw"] - rows["v"], rows["omega_op_raw"] - rows["omega"])
+    exertion = user_exertion(scn.user.model, scn.user.params, rows, dt)
     faults = Counter(f for row in rows["faults"] for f in str(row).split(";") if f)
     solve = rows["solve_us"]
     metrics = {
         "collisions": contact_events(rows["clearance"]),
         "social_encroachments": 0,
-        "user_exertion": float(np.sum(gap) * dt),
+        "user_exertion": exertion,
         "reached_goal": bool(reached.size or passed),
         "time_to_goal": float(t[reached[0]]) if reached.size else (float(t[-1]) if passed else None),
         "min_clearance": float(np.min(rows["clearance"])),
@@ -63,7 +75,7 @@ def summarise(setup: "Setup", rows: dict[str, np.ndarray], goal: np.ndarray, doo
 
 def _task_metrics(setup: "Setup", rows, passed: bool) -> dict:
     scn = setup.scenario
-    if scn.task == "corridor_following":
+    if setup.door is None:
         return {
             "final_lateral_offset": float(rows["y"][-1]),
             "final_heading": float(rows["theta"][-1]),

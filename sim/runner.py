@@ -23,13 +23,13 @@ from . import sensors
 from .config import Scenario, load_controller, load_robot
 from .geometry import footprint_world, polygon_point_distance, polygon_segment_distance
 from .metrics import summarise
-from .users import make_user
+from .users import IdealUser, make_user
 from .world import Door, World
 
 Array = NDArray[np.float64]
 
 COLUMNS = (
-    "t,x,y,theta,v,omega,v_op,omega_op,v_op_raw,omega_op_raw,alpha_v,alpha_omega,"
+    "t,x,y,theta,v,omega,v_op,omega_op,v_op_raw,omega_op_raw,v_int,omega_int,alpha_v,alpha_omega,"
     "v_blend,omega_blend,x_f,theta_m,h_xf,h_theta_m,phi_d,phi_error,r,phi_star,alpha,alpha_I,alpha_L,"
     "circular,r_true,f_x,f_y,clearance,door_clearance,clamped,bound_violation,solve_us,faults"
 ).split(",")
@@ -76,8 +76,15 @@ def clearances(setup: Setup, pose: Array) -> tuple[float, float]:
     return float(d), float(dd)
 
 
-def observe(setup: Setup, t: float, pose: Array, v_op: Array) -> Observation:
+def observe(setup: Setup, t: float, pose: Array, v_op: Array, route=None) -> Observation:
+    """What the controller receives: the true cameras' features (doorposts measured through
+    the model's height) and, for navigation, the route follower's v_r and the distance to
+    danger (the footprint's clearance, as a laser would give it)."""
     corridor: CorridorFeatures = sensors.corridor_features(pose, setup.cameras["corridor"], setup.world.width)
+    if setup.scenario.task == "navigation":
+        v_r = route.intended(t, pose) if route is not None else None
+        return Observation(t=t, v_op=v_op, joystick_t=t, corridor=corridor, v_r=v_r,
+                           danger_distance=clearances(setup, pose)[0])
     posts = ()
     if setup.door is not None:
         role = "door_left" if setup.door.side == "left" else "door_right"
@@ -129,6 +136,7 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
     rng = np.random.default_rng(scn.seed)
     goal = np.array(scn.user.goal if scn.user.goal is not None else (setup.world.length - 2.0, 0.0))
     user = make_user(scn.user.model, scn.user.params, goal, rng, scn.duration)
+    route = IdealUser(goal=goal)  # the robot's own route follower: v_r of (7.7) for navigation
     ctrl = SharedController(setup.controller, setup.robot)
     pose = np.array(scn.robot.start, dtype=float)
     n = int(round(scn.duration / scn.dt))
@@ -138,7 +146,7 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
     for k in range(n + 1):
         t = k * scn.dt
         v_int = user.intended(t, pose)
-        obs = observe(setup, t, pose, v_int)
+        obs = observe(setup, t, pose, user.command(v_int), route)
         if tamper is not None:
             obs = tamper(k, obs)
         t0 = time.perf_counter()
@@ -175,7 +183,8 @@ def _record(rows, t, pose, obs: Observation, cmd: Command, v_int, clear, door_cl
     d = cmd.diagnostics
     vals = dict(
         t=t, x=pose[0], y=pose[1], theta=pose[2], v=cmd.u[0], omega=cmd.u[1], v_op=cmd.v_op[0],
-        omega_op=cmd.v_op[1], v_op_raw=obs.v_op[0], omega_op_raw=obs.v_op[1], alpha_v=cmd.assist[0],
+        omega_op=cmd.v_op[1], v_op_raw=obs.v_op[0], omega_op_raw=obs.v_op[1], v_int=v_int[0], omega_int=v_int[1],
+        alpha_v=cmd.assist[0],
         alpha_omega=cmd.assist[1], v_blend=cmd.u_blend[0], omega_blend=cmd.u_blend[1],
         x_f=f.x_f if f is not None and f.valid else np.nan, theta_m=f.theta_m if f is not None and f.valid else np.nan,
         h_xf=d.get("h_xf", 0.0), h_theta_m=d.get("h_theta_m", 0.0), phi_d=d.get("phi_d", np.nan), phi_error=d.get("phi_error", np.nan),

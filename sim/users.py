@@ -2,8 +2,10 @@
 
 Every user starts from ``ideal``: pure pursuit of the corridor centre line toward the goal at
 0.4 m/s, computed from the chair's actual pose each tick. ``drift`` adds a constant omega,
-``jerky`` adds omega spikes at random times, ``constant`` holds a fixed command (the thesis's
-4.2.3 cases). Randomness comes only from the Generator passed in.
+``jerky`` adds omega spikes at random times, ``weak_right`` cannot push omega below omega_th
+(7.3.1), ``constant`` holds a fixed command (the thesis's 4.2.3 cases). ``intended`` is what
+the user means, ``command`` what reaches the joystick. Randomness comes only from the
+Generator passed in.
 """
 
 from __future__ import annotations
@@ -18,8 +20,15 @@ from qpctl.frames import wrap_angle
 Array = NDArray[np.float64]
 
 
+class _Plain:
+    """A user whose joystick sends what they intend."""
+
+    def command(self, intended: Array) -> Array:
+        return intended
+
+
 @dataclass(frozen=True)
-class IdealUser:
+class IdealUser(_Plain):
     goal: Array
     speed: float = 0.4
     lookahead: float = 1.5
@@ -40,7 +49,7 @@ class IdealUser:
 
 
 @dataclass(frozen=True)
-class DriftUser:
+class DriftUser(_Plain):
     base: IdealUser
     omega: float = -0.3
 
@@ -49,7 +58,7 @@ class DriftUser:
 
 
 @dataclass(frozen=True)
-class JerkyUser:
+class JerkyUser(_Plain):
     """Spikes of +-amp rad/s lasting 0.3-0.6 s, starting as a Poisson process of ``rate`` per s."""
 
     base: IdealUser
@@ -70,11 +79,25 @@ class JerkyUser:
 
 
 @dataclass(frozen=True)
-class ConstantUser:
+class ConstantUser(_Plain):
     command: Array = field(default_factory=lambda: np.array([0.2, 0.0]))
 
     def intended(self, t: float, pose: Array) -> Array:
         return np.array(self.command, dtype=float)
+
+
+@dataclass(frozen=True)
+class WeakRightUser:
+    """Right weak signal (7.3.1): omega_op = omega_th whenever the intended omega < omega_th."""
+
+    base: IdealUser
+    omega_th: float = -0.1
+
+    def intended(self, t: float, pose: Array) -> Array:
+        return self.base.intended(t, pose)
+
+    def command(self, intended: Array) -> Array:
+        return np.array([intended[0], max(intended[1], self.omega_th)])
 
 
 def make_user(model: str, params: dict[str, float], goal: Array, rng: np.random.Generator, duration: float):
@@ -86,6 +109,8 @@ def make_user(model: str, params: dict[str, float], goal: Array, rng: np.random.
         return DriftUser(base, params.get("omega", -0.3))
     if model == "jerky":
         return JerkyUser.sample(base, rng, duration, params.get("amp", 0.6), params.get("rate", 0.2))
+    if model == "weak_right":
+        return WeakRightUser(base, params.get("omega_th", -0.1))
     if model == "constant":
         return ConstantUser(np.array([params.get("v", 0.2), params.get("omega", 0.0)]))
     raise ValueError(f"user.model: unknown user {model!r}")

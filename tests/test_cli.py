@@ -1,0 +1,230 @@
+"""Tests for the ``asc`` command line (sim/cli.py), through typer's CliRunner on ``sim.cli.app``.
+
+sim/cli.py has no ``if __name__ == "__main__"`` block, so ``python -m sim.cli`` would not run the
+app; the console script itself is not used either (CI installs another virtualenv). CliRunner
+runs the same ``app`` object the ``asc`` entry point names.
+
+The contract is ARCHITECTURE.md "Scenario files and results" (files and keys written by
+``asc run``) and "Conventions" (errors a user can cause end in one clear line and exit status 2,
+never a traceback).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from sim.cli import app
+
+REPO = Path(__file__).resolve().parents[1]
+SCENARIO = REPO / "configs" / "scenarios" / "assisted_corridor_drift.yaml"
+PNG = b"\x89PNG\r\n\x1a\n"
+COLUMNS = "t,x,y,theta,v,omega,v_op,omega_op,alpha_v,alpha_omega".split(",")
+METRICS = ("collisions", "social_encroachments", "user_exertion", "reached_goal", "time_to_goal",
+           "min_clearance", "bound_violations", "solve_time_us")
+
+
+def scenario_data(**changes) -> dict:
+    data = yaml.safe_load(SCENARIO.read_text())
+    data["duration"] = 5.0
+    # the robot config path is relative to the repository; make it absolute for a copy elsewhere
+    data["robot"]["config"] = str(REPO / data["robot"]["config"])
+    for key, value in changes.items():
+        data[key] = value
+    return data
+
+
+def write_scenario(tmp_path: Path, data: dict, name: str = "scenario.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def invoke(*args: str):
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+def _strict_json(text: str):
+    def no_constant(name):
+        raise ValueError(f"non-standard JSON constant {name}")
+
+    return json.loads(text, parse_constant=no_constant)
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("run")
+    path = write_scenario(tmp, scenario_data())
+    out = tmp / "out"
+    res = invoke("run", path, "--out", out)
+    return res, out
+
+
+def test_run_exits_0(short_run):
+    res, out = short_run
+    assert res.exit_code == 0, res.output
+    assert res.exception is None
+    summary = _strict_json(res.stdout.strip().splitlines()[-1])
+    assert summary["scenario"] == "assisted_corridor_drift" and summary["mode"] == "analytic"
+
+
+def test_run_writes_result_json(short_run):
+    _, out = short_run
+    result = _strict_json((out / "result.json").read_text())  # no NaN / Infinity in the file
+    for key in ("scenario", "mode", "seed", "final_pose", "metrics", "faults"):
+        assert key in result, key
+    assert result["scenario"] == "assisted_corridor_drift"
+    assert result["mode"] == "analytic" and result["seed"] == 0
+    assert len(result["final_pose"]) == 3 and all(isinstance(v, float) for v in result["final_pose"])
+    m = result["metrics"]
+    for key in METRICS:
+        assert key in m, key
+    assert isinstance(m["collisions"], int) and m["collisions"] >= 0
+    assert isinstance(m["social_encroachments"], int) and m["social_encroachments"] >= 0
+    assert isinstance(m["reached_goal"], bool)
+    assert m["user_exertion"] >= 0.0
+    assert m["time_to_goal"] is None or m["time_to_goal"] >= 0.0
+    assert set(m["solve_time_us"]) >= {"median", "p99"}
+    assert 0.0 < m["solve_time_us"]["median"] <= m["solve_time_us"]["p99"]
+    # level 0 of the QP form is never left, and the assisted chair does not touch the wall
+    assert m["bound_violations"] == 0
+    assert m["collisions"] == 0 and m["min_clearance"] > 0.0
+    assert isinstance(result["faults"], dict)
+
+
+def test_run_writes_trajectory_csv(short_run):
+    _, out = short_run
+    text = (out / "trajectory.csv").read_text()
+    rows = list(csv.reader(text.splitlines()))
+    header, body = rows[0], rows[1:]
+    for col in COLUMNS:
+        assert col in header, col
+    assert len(body) == round(5.0 / 0.05) + 1  # one row per tick, t = 0 .. duration
+    assert all(len(r) == len(header) for r in body)
+    assert "nan" not in text.lower() and "inf" not in text.lower()
+    idx = {c: header.index(c) for c in COLUMNS}
+    ts = [float(r[idx["t"]]) for r in body]
+    assert ts[0] == 0.0 and all(b > a for a, b in zip(ts, ts[1:]))
+    for r in body:
+        for c in COLUMNS:
+            float(r[idx[c]])  # every contract column has a number on every row
+        assert 0.0 <= float(r[idx["alpha_v"]]) <= 1.0 and 0.0 <= float(r[idx["alpha_omega"]]) <= 1.0
+
+
+def test_run_writes_figure_png(short_run):
+    _, out = short_run
+    data = (out / "figure.png").read_bytes()
+    assert data.startswith(PNG) and len(data) > len(PNG) + 100
+
+
+def test_mode_and_seed_override_the_scenario(tmp_path):
+    path = write_scenario(tmp_path, scenario_data())
+    out = tmp_path / "out"
+    res = invoke("run", path, "--mode", "none", "--seed", "7", "--out", out, "--no-figure")
+    assert res.exit_code == 0, res.output
+    result = _strict_json((out / "result.json").read_text())
+    assert result["mode"] == "none" and result["seed"] == 7
+    assert not (out / "figure.png").exists()
+    # mode none: the chair does what the (limited) user asks, no assistance applied
+    rows = list(csv.DictReader((out / "trajectory.csv").read_text().splitlines()))
+    assert all(float(r["alpha_v"]) == 0.0 and float(r["alpha_omega"]) == 0.0 for r in rows)
+    assert all(r["v"] == r["v_op"] and r["omega"] == r["omega_op"] for r in rows)
+
+
+def test_mode_override_changes_the_run(tmp_path):
+    path = write_scenario(tmp_path, scenario_data())
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert invoke("run", path, "--out", a, "--no-figure").exit_code == 0
+    assert invoke("run", path, "--mode", "autonomous", "--out", b, "--no-figure").exit_code == 0
+    ra, rb = (_strict_json((d / "result.json").read_text()) for d in (a, b))
+    assert ra["mode"] == "analytic" and rb["mode"] == "autonomous"
+    assert ra["final_pose"] != rb["final_pose"]
+
+
+# -- errors a user can cause: exit 2, one line, no traceback -------------------------------------
+def assert_user_error(res, out: Path, *words: str) -> None:
+    assert res.exit_code == 2, (res.exit_code, res.output, res.exception)
+    assert isinstance(res.exception, SystemExit), repr(res.exception)
+    assert "Traceback" not in res.output
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith("error:")
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    assert not (out / "result.json").exists()
+
+
+def test_missing_scenario_file(tmp_path):
+    out = tmp_path / "out"
+    assert_user_error(invoke("run", tmp_path / "no_such.yaml", "--out", out), out, "not found")
+
+
+def test_invalid_yaml(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("name: x\nworld: {corridor: [1, 2\n")
+    out = tmp_path / "out"
+    assert_user_error(invoke("run", path, "--out", out), out, "YAML")
+
+
+def test_not_a_mapping(tmp_path):
+    path = tmp_path / "list.yaml"
+    path.write_text("- 1\n- 2\n")
+    out = tmp_path / "out"
+    assert_user_error(invoke("run", path, "--out", out), out)
+
+
+@pytest.mark.parametrize(
+    "change, word",
+    [
+        ({"colour": "red"}, "colour"),  # unknown top-level key
+        ({"world": {"corridor": {"widht": 1.8}}}, "widht"),  # unknown nested key
+        ({"dt": -0.05}, "dt"),  # negative control period
+        ({"dt": 0.0}, "dt"),
+        ({"duration": -1.0}, "duration"),
+        ({"mode": "nonsense"}, "mode"),  # unknown mode in the file
+        ({"mode": "analytic_uniform"}, "analytic_uniform"),  # a navigation mode, not a corridor one
+        ({"task": "flying"}, "task"),
+        ({"task": "doorway_passing"}, "door"),  # doorway task in a corridor without doors
+    ],
+)
+def test_bad_scenario_values(tmp_path, change, word):
+    path = write_scenario(tmp_path, scenario_data(**change))
+    out = tmp_path / "out"
+    assert_user_error(invoke("run", path, "--out", out), out, word)
+
+
+def test_calibration_error_on_unknown_camera_role(tmp_path):
+    data = scenario_data()
+    data["robot"]["calibration_error"] = {"rear_camera": {"h": 0.02}}
+    path = write_scenario(tmp_path, data)
+    out = tmp_path / "out"
+    assert_user_error(invoke("run", path, "--out", out), out, "rear_camera")
+
+
+def test_missing_robot_config(tmp_path):
+    data = scenario_data()
+    data["robot"]["config"] = str(tmp_path / "no_robot.yaml")
+    path = write_scenario(tmp_path, data)
+    out = tmp_path / "out"
+    assert_user_error(invoke("run", path, "--out", out), out, "not found")
+
+
+MODE_BUG = (
+    "sim/runner.py prepare(): the --mode/--seed override re-validates with "
+    "Scenario.model_validate, whose pydantic ValidationError is not a ConfigError, so sim/cli.py "
+    "run() does not catch it: exit status 1 and a traceback instead of exit 2 and one line"
+)
+
+
+@pytest.mark.xfail(strict=True, reason=MODE_BUG)
+@pytest.mark.parametrize("mode", ["nonsense", "analytic_uniform"])
+def test_bad_mode_option(tmp_path, mode):
+    # an unknown mode, and a mode that corridor_following does not accept
+    path = write_scenario(tmp_path, scenario_data())
+    out = tmp_path / "out"
+    assert_user_error(invoke("run", path, "--mode", mode, "--out", out), out, mode)
