@@ -80,10 +80,10 @@ class JerkyUser(_Plain):
 
 @dataclass(frozen=True)
 class ConstantUser(_Plain):
-    command: Array = field(default_factory=lambda: np.array([0.2, 0.0]))
+    value: Array = field(default_factory=lambda: np.array([0.2, 0.0]))
 
     def intended(self, t: float, pose: Array) -> Array:
-        return np.array(self.command, dtype=float)
+        return np.array(self.value, dtype=float)
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -106,7 +107,8 @@ def test_run_writes_trajectory_csv(short_run):
         assert col in header, col
     assert len(body) == round(5.0 / 0.05) + 1  # one row per tick, t = 0 .. duration
     assert all(len(r) == len(header) for r in body)
-    assert "nan" not in text.lower() and "inf" not in text.lower()
+    bad = re.compile(r"^[+-]?(nan|inf|infinity)$", re.IGNORECASE)
+    assert not any(bad.match(cell.strip()) for r in body for cell in r), "NaN/inf text in trajectory.csv"
     idx = {c: header.index(c) for c in COLUMNS}
     ts = [float(r[idx["t"]]) for r in body]
     assert ts[0] == 0.0 and all(b > a for a, b in zip(ts, ts[1:]))
@@ -221,7 +223,7 @@ MODE_BUG = (
 )
 
 
-@pytest.mark.xfail(strict=True, reason=MODE_BUG)
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=MODE_BUG)
 @pytest.mark.parametrize("mode", ["nonsense", "analytic_uniform"])
 def test_bad_mode_option(tmp_path, mode):
     # an unknown mode, and a mode that corridor_following does not accept

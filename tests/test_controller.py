@@ -103,7 +103,7 @@ def configs(draw):
     return ControllerConfig(task=task, mode=mode, printed_laws=draw(st.booleans()))
 
 
-@settings(deadline=None, max_examples=150)
+@settings(deadline=None, max_examples=400)
 @given(
     configs(),
     st.one_of(st.none(), st.tuples(st.floats(-0.6, 1.4), st.floats(-1.5, 1.5)).map(np.array)),
@@ -154,7 +154,7 @@ NAN_T_BUG = (
 )
 
 
-@pytest.mark.xfail(strict=True, reason=NAN_T_BUG)
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=NAN_T_BUG)
 @pytest.mark.parametrize("task, mode", [("corridor_following", "none"), ("navigation", "none")])
 def test_rate_limit_holds_after_a_nan_time_stamp(task, mode):
     """Ticks at t = 0, (NaN), 0.10 s, one period (0.05 s) apart: the command after the NaN tick

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import Phase, assume, example, given, settings
 from hypothesis import strategies as st
 
 from qpctl.blend.analytic import projection_blend
@@ -59,7 +59,10 @@ def joysticks(draw):
                           u_scale=(draw(scale), draw(scale)))
 
 
-mat_entry = st.floats(-3.0, 3.0, allow_nan=False, allow_infinity=False)
+# Jacobian entries of a physical size: 0, or at least 1e-6 in magnitude (a subnormal row such as
+# [0, 2e-313] is inverted by the row pseudo-inverse into infinities, see qpctl/inverse.py RCOND)
+mat_entry = st.floats(-3.0, 3.0, allow_nan=False, allow_infinity=False, allow_subnormal=False).filter(
+    lambda x: x == 0.0 or abs(x) >= 1e-6)
 mat2 = st.tuples(mat_entry, mat_entry, mat_entry, mat_entry).map(lambda t: np.array(t).reshape(2, 2))
 hs = st.tuples(unit, unit).map(np.array)
 lams = st.floats(0.01, 2.0)
@@ -217,9 +220,14 @@ FORCE_OVERSHOOT = (
 )
 
 
-@pytest.mark.xfail(strict=True, reason=FORCE_OVERSHOOT)
-@settings(deadline=None, max_examples=300, derandomize=True, database=None)
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=FORCE_OVERSHOOT)
+@settings(deadline=None, max_examples=300, derandomize=True, database=None,
+          phases=(Phase.explicit, Phase.generate))
 @given(*active_args)
+# the smallest failing case: the task takes full control of omega (share 1, |F| = cap 2.2 N) for
+# a correction of 0.031 rad/s; the stick moves 2.2 / 25 = 0.088 rad/s, to 0.057 rad/s past u
+@example(J=np.diag([1.0, 2.0]), e=np.array([0.0, 0.25]), h=np.array([0.0, 1.0]), lam=0.25,
+         v_int=np.zeros(2))
 def test_active_force_brings_the_stick_closer_to_u(J, e, h, lam, v_int):
     js, params = SpringJoystick(), ForceParams()
     v_hand, u, F, v_stick = _active_case(js, J, e, h, lam, v_int, params)
@@ -248,7 +256,7 @@ def _steady_command(cfg, v_int, ticks=80):
     return cmd.force, cmd.u
 
 
-@pytest.mark.xfail(strict=True, reason=FORCE_OVERSHOOT)
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=FORCE_OVERSHOOT)
 def test_active_force_brings_the_stick_closer_to_u_small_correction():
     """Reproduction through the controller: the user already turns away from the wall almost as
     much as the blend would. h_xf = 0.5, so the share is 0.5 and |F| = 0.7 * 3.3 * 0.5 = 1.155 N
