@@ -39,6 +39,8 @@ from .robot import Unicycle
 
 Array = NDArray[np.float64]
 
+X_F_AT_INFINITY = 1e3
+
 TASK_MODES = {
     "corridor_following": ("none", "autonomous", "analytic"),
     "doorway_passing": ("none", "autonomous", "analytic"),
@@ -203,11 +205,15 @@ class SharedController:
         return v
 
     def _tick(self, t: float) -> float:
+        """The period since the last tick; the nominal one when the stamp cannot be trusted, and
+        then the clock moves on by that period, so the next tick's rate box is not widened."""
         dt = self.config.dt
         if self._t_prev is not None and np.isfinite(t) and 0 < t - self._t_prev < 10 * self.config.dt:
             dt = t - self._t_prev
         if np.isfinite(t):
             self._t_prev = t
+        elif self._t_prev is not None:
+            self._t_prev += dt
         return dt
 
     def _safe(self, dt: float, fault: str, faults: list[str] | None = None) -> Command:
@@ -231,7 +237,8 @@ class SharedController:
     def _corridor_features(self, obs: Observation, dt: float, faults: list[str]) -> CorridorFeatures | None:
         """Latest trusted corridor features, and the visibility weight that fades the task."""
         f = obs.corridor
-        seen = f is not None and f.valid and _finite(f.x_f, f.theta_m, f.y_f)
+        # a vanishing point this far out is at infinity: the chair faces a wall (3.2.3)
+        seen = f is not None and f.valid and _finite(f.x_f, f.theta_m, f.y_f) and abs(f.x_f) < X_F_AT_INFINITY
         step = dt / self.config.fade_time
         self._corridor_seen = float(np.clip(self._corridor_seen + (step if seen else -step), 0.0, 1.0))
         if seen:

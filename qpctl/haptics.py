@@ -36,18 +36,21 @@ class ForceParams:
     f_max: float = 3.3
     cap: float = 2.2
     u_scale: tuple[float, float] = (1.0, 1.0)
+    stick_stiffness: float = 25.0  # N per unit deflection that hand and stick resist with
 
 
 def force_feedback(u: Array, v_op: Array, share: float, params: ForceParams) -> Array:
     """Corrected (4.8): the size is alpha_F f_max times the share of control the task takes
     (``share``: the spectral norm of J^(+H) J, 0 when safe and 1 under full control), capped at
     ``cap``; the direction is that of the corrective velocity u - v_op in stick units, so the
-    force always pushes the stick toward the command the robot applies."""
+    force always pushes the stick toward the command the robot applies. The size is also kept
+    below ``stick_stiffness`` |u - v_op|, so a stick of that stiffness is never pushed past u
+    (a full-size force on a small correction would overshoot it and flip back)."""
     correction = (np.asarray(u) - np.asarray(v_op)) / np.asarray(params.u_scale)
     norm = float(np.linalg.norm(correction))
     if norm < 1e-12 or share < 1e-12:
         return np.zeros(2)
-    size = min(params.alpha_F * params.f_max * min(share, 1.0), params.cap)
+    size = min(params.alpha_F * params.f_max * min(share, 1.0), params.cap, params.stick_stiffness * norm)
     return size * correction / norm
 
 

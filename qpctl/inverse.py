@@ -33,6 +33,7 @@ __all__ = [
 ]
 
 RCOND = 1e-10
+ATOL = 1e-12  # singular values below this are zero whatever the largest one (Jacobians are O(1))
 """Relative singular-value cutoff of every pseudo-inverse here: singular values
 ``<= RCOND * sigma_max`` count as zero. numpy's default (1e-15) sits at round-off level, where a
 matrix singular in exact arithmetic (two parallel feature rows, say) gets its rank decided by
@@ -49,12 +50,13 @@ largest pseudo-inverse norm."""
 
 
 def _pinv(A: Array) -> Array:
-    # SVD with our fixed cutoff, so that rank decisions do not depend on numpy's defaults.
+    # SVD with our fixed cutoffs, so that rank decisions do not depend on numpy's defaults; the
+    # absolute one keeps a subnormal entry (a row like [0, 1e-313]) from inverting to infinity.
     rows, cols = A.shape
     if A.size == 0:
         return np.zeros((cols, rows))
     u, s, vt = np.linalg.svd(A, full_matrices=False)
-    keep = s > RCOND * s[0]
+    keep = s > max(RCOND * s[0], ATOL)
     return (vt[keep].T / s[keep]) @ u[:, keep].T
 
 

@@ -13,26 +13,16 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.config import CONFIGS, load_scenario
+from sim.config import CONFIGS
 from sim.report import plot
-from sim.runner import prepare, simulate
+from sim.runner import run_variant
 
 SCENARIOS = CONFIGS / "scenarios"
 IDEAL_TRACKER = {"door_right": {"l": 0.0, "w": 0.0, "h": 0.5, "theta": -0.8, "fov_deg": 360}}
 
 
 def run(name: str, out: Path | None, tag: str, controller=None, user=None, seed=None, robot=None):
-    scn, base = load_scenario(SCENARIOS / f"{name}.yaml")
-    update = {}
-    if controller:
-        update["controller"] = {**scn.controller, **controller}
-    if user:
-        update["user"] = scn.user.model_copy(update=user)
-    if robot:
-        update["robot"] = scn.robot.model_copy(update=robot)
-    if seed is not None:
-        update["seed"] = seed
-    r = simulate(prepare(scn.model_copy(update=update), base))
+    r = run_variant(SCENARIOS / f"{name}.yaml", controller, user, robot, seed)
     if out is not None:
         plot(r, out / f"{name}_{tag}")
     return r

@@ -59,3 +59,7 @@ def run(
     typer.echo(json.dumps({"scenario": scn.name, "mode": setup.scenario.mode, "collisions": m["collisions"],
                            "min_clearance": round(m["min_clearance"], 4), "bound_violations": m["bound_violations"],
                            "reached_goal": m["reached_goal"], "out": str(out)}))
+
+
+if __name__ == "__main__":
+    app()

@@ -132,6 +132,7 @@ class RobotSpec(Strict):
 class UserSpec(Strict):
     model: Literal["ideal", "drift", "jerky", "weak_right", "constant"] = "ideal"
     params: dict[str, float] = {}
+    haptic: Literal["none", "active", "passive"] = "none"  # a spring joystick with force feedback (4.8)-(4.10)
     goal: tuple[float, float] | None = None
 
 
@@ -228,7 +229,7 @@ def _resolve(path: str, base: Path) -> Path:
     return REPO / p
 
 
-def _validate(model: type[BaseModel], data: dict, what: str):
+def validate(model: type[BaseModel], data: dict, what: str):
     try:
         return model.model_validate(data)
     except ValidationError as exc:
@@ -247,7 +248,7 @@ def _deep_merge(base: dict, over: dict) -> dict:
 def load_scenario(path: str | Path) -> tuple[Scenario, Path]:
     path = Path(path)
     data = _read_yaml(path, "scenario")
-    return _validate(Scenario, data, f"scenario {path.name}"), path.resolve().parent
+    return validate(Scenario, data, f"scenario {path.name}"), path.resolve().parent
 
 
 def _build(factory, data: dict, what: str):
@@ -263,8 +264,8 @@ def load_robot(spec: RobotSpec, base: Path) -> tuple[Unicycle, dict[str, Mount],
     """The true robot, its true cameras by role, and the controller's models of them."""
     rpath = _resolve(spec.config, base)
     rdata = _read_yaml(rpath, "robot config")
-    limits = _validate(LimitsSpec, rdata.get("limits", {}), f"robot config {rpath.name}: limits")
-    foot = _validate(FootprintSpec, rdata.get("footprint", {}), f"robot config {rpath.name}: footprint")
+    limits = validate(LimitsSpec, rdata.get("limits", {}), f"robot config {rpath.name}: limits")
+    foot = validate(FootprintSpec, rdata.get("footprint", {}), f"robot config {rpath.name}: footprint")
     limits = spec.limits or limits
     foot = spec.footprint or foot
     cams: dict[str, Mount] = {}
@@ -277,7 +278,7 @@ def load_robot(spec: RobotSpec, base: Path) -> tuple[Unicycle, dict[str, Mount],
         elif isinstance(entry, dict):
             cdata = entry
         cdata = _deep_merge(cdata, spec.cameras.get(role, {}))
-        cams[role] = _validate(CameraSpec, cdata, f"camera {role}").mount()
+        cams[role] = validate(CameraSpec, cdata, f"camera {role}").mount()
     models = {
         role: cams[role].with_errors(e.l, e.w, e.h, e.theta) if (e := spec.calibration_error.get(role)) else cams[role]
         for role in CAMERA_ROLES
@@ -322,7 +323,7 @@ def load_controller(scn: Scenario, base: Path, robot: Unicycle, models: dict[str
     """Controller parameters: configs/controllers/default.yaml, then the scenario's overrides."""
     cdata = _read_yaml(CONFIGS / "controllers" / "default.yaml", "controller config")
     cdata = _deep_merge(cdata, scn.controller)
-    spec = _validate(ControllerSpec, cdata, "controller")
+    spec = validate(ControllerSpec, cdata, "controller")
     width = spec.corridor_assist.width or scn.world.corridor.width
     a = spec.corridor_assist
     tm = (

@@ -74,7 +74,6 @@ def summarise(setup: "Setup", rows: dict[str, np.ndarray], goal: np.ndarray, doo
 
 
 def _task_metrics(setup: "Setup", rows, passed: bool) -> dict:
-    scn = setup.scenario
     if setup.door is None:
         return {
             "final_lateral_offset": float(rows["y"][-1]),

@@ -23,6 +23,9 @@ def _atomic_write(path: Path, write) -> None:
     try:
         with os.fdopen(fd, "w", newline="") as fh:
             write(fh)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a result file reads like any other
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

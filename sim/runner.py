@@ -17,10 +17,11 @@ from numpy.typing import NDArray
 from qpctl.controller import Command, ControllerConfig, Observation, SharedController
 from qpctl.features.corridor import CorridorFeatures
 from qpctl.frames import Mount
+from qpctl.haptics import SpringJoystick
 from qpctl.robot import Unicycle
 
 from . import sensors
-from .config import Scenario, load_controller, load_robot
+from .config import Scenario, load_controller, load_robot, load_scenario, validate
 from .geometry import footprint_world, polygon_point_distance, polygon_segment_distance
 from .metrics import summarise
 from .users import IdealUser, make_user
@@ -55,8 +56,8 @@ class Run:
 
 def prepare(scn: Scenario, base: Path, mode: str | None = None, seed: int | None = None) -> Setup:
     if mode is not None or seed is not None:
-        scn = Scenario.model_validate({**scn.model_dump(), **({"mode": mode} if mode else {}),
-                                       **({"seed": seed} if seed is not None else {})})
+        over = {**({"mode": mode} if mode else {}), **({"seed": seed} if seed is not None else {})}
+        scn = validate(Scenario, {**scn.model_dump(), **over}, f"scenario {scn.name} with --mode/--seed")
     world = World.from_spec(scn.world)
     robot, cams, models = load_robot(scn.robot, base)
     door = world.first_door_ahead(scn.robot.start[0]) if scn.task == "doorway_passing" else None
@@ -64,6 +65,24 @@ def prepare(scn: Scenario, base: Path, mode: str | None = None, seed: int | None
     if door is not None:
         ctrl = replace(ctrl, door_mount=models["door_left" if door.side == "left" else "door_right"])
     return Setup(scn, world, robot, cams, models, ctrl, door)
+
+
+def run_variant(scenario: str | Path, controller: dict | None = None, user: dict | None = None,
+                robot: dict | None = None, seed: int | None = None) -> Run:
+    """Run a scenario with some of its sections overridden: ``controller`` keys are merged
+    into the scenario's controller overrides, ``user`` and ``robot`` replace fields of those
+    sections (for comparisons and tests: printed laws, other users, other cameras)."""
+    scn, base = load_scenario(scenario)
+    update: dict = {}
+    if controller:
+        update["controller"] = {**scn.controller, **controller}
+    if user:
+        update["user"] = scn.user.model_copy(update=user)
+    if robot:
+        update["robot"] = scn.robot.model_copy(update=robot)
+    if seed is not None:
+        update["seed"] = seed
+    return simulate(prepare(scn.model_copy(update=update), base))
 
 
 def clearances(setup: Setup, pose: Array) -> tuple[float, float]:
@@ -143,10 +162,18 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
     rows: dict[str, list] = {c: [] for c in COLUMNS}
     u_prev = np.zeros(2)
     crossed = False
+    stick = SpringJoystick(u_scale=setup.controller.force.u_scale)
+    force = np.zeros(2)
     for k in range(n + 1):
         t = k * scn.dt
         v_int = user.intended(t, pose)
-        obs = observe(setup, t, pose, user.command(v_int), route)
+        v_cmd, v_f = user.command(v_int), None
+        if scn.user.haptic != "none":
+            # the hand holds the stick where it means to; last tick's force moves it (4.8)
+            v_cmd, v_f = stick.command(stick.intended_for(v_cmd), force)
+        obs = observe(setup, t, pose, v_cmd, route)
+        if scn.user.haptic == "passive":
+            obs = replace(obs, v_f=v_f)  # (4.10) removes the force's own share of the stick
         if tamper is not None:
             obs = tamper(k, obs)
         t0 = time.perf_counter()
@@ -160,7 +187,7 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
         if _finished(setup, pose, crossed):
             break
         pose = setup.robot.integrate(pose, cmd.u, scn.dt)
-        u_prev = cmd.u
+        u_prev, force = cmd.u, cmd.force
         if progress is not None:
             progress(t)
     arrays = {c: np.asarray(v) for c, v in rows.items()}

@@ -216,14 +216,9 @@ def test_missing_robot_config(tmp_path):
     assert_user_error(invoke("run", path, "--out", out), out, "not found")
 
 
-MODE_BUG = (
-    "sim/runner.py prepare(): the --mode/--seed override re-validates with "
-    "Scenario.model_validate, whose pydantic ValidationError is not a ConfigError, so sim/cli.py "
-    "run() does not catch it: exit status 1 and a traceback instead of exit 2 and one line"
-)
-
-
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=MODE_BUG)
+# Regression: at e08386d, sim/runner.py prepare() re-validated the --mode/--seed override with
+# Scenario.model_validate, whose pydantic ValidationError is not a ConfigError, so sim/cli.py run()
+# let it through: exit status 1 and a traceback instead of exit 2 and one line.
 @pytest.mark.parametrize("mode", ["nonsense", "analytic_uniform"])
 def test_bad_mode_option(tmp_path, mode):
     # an unknown mode, and a mode that corridor_following does not accept

@@ -85,6 +85,7 @@ def observations(draw):
     return dict(
         v_op=draw(vec),
         age=draw(ages),
+        nan_t=draw(st.integers(0, 9)) == 0,  # the tick's own time stamp not a number
         corridor=draw(corridors),
         doorposts=draw(doorposts),
         v_f=draw(opt_vec),
@@ -103,6 +104,7 @@ def configs(draw):
     return ControllerConfig(task=task, mode=mode, printed_laws=draw(st.booleans()))
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # overflow on the huge inputs is expected
 @settings(deadline=None, max_examples=400)
 @given(
     configs(),
@@ -113,8 +115,8 @@ def configs(draw):
 def test_level0_is_never_left(cfg, u0, warmup, steps):
     """Whatever the inputs, every Command.u lies in level0_box(u_prev, dt), finite, no raise.
 
-    The control clock ticks regularly here; a non-finite tick time stamp is covered by
-    test_rate_limit_holds_after_a_nan_time_stamp (a bug)."""
+    The control clock ticks regularly (period dt); a tick's stamp may be NaN (see also
+    test_rate_limit_holds_after_a_nan_time_stamp)."""
     ctrl = SharedController(cfg)
     ctrl.reset(u0)  # a random previous command, possibly outside the velocity box
     u_prev = ctrl.u_prev.copy()
@@ -130,7 +132,7 @@ def test_level0_is_never_left(cfg, u0, warmup, steps):
         t = k * dt
         cmd = ctrl.step(
             Observation(
-                t=t,
+                t=NAN if s["nan_t"] else t,
                 v_op=s["v_op"],
                 joystick_t=t - s["age"],
                 corridor=s["corridor"],
@@ -147,14 +149,9 @@ def test_level0_is_never_left(cfg, u0, warmup, steps):
         u_prev, k = cmd.u, k + 1
 
 
-NAN_T_BUG = (
-    "qpctl/controller.py SharedController._tick: a tick whose time stamp is NaN leaves _t_prev at "
-    "the last finite stamp, so the next tick takes dt = two periods and its rate box is twice "
-    "du_max * dt around the command sent at the NaN tick"
-)
-
-
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=NAN_T_BUG)
+# Regression: at e08386d, SharedController._tick left _t_prev at the last finite stamp after a tick
+# stamped NaN, so the next tick took dt = two periods and its rate box was twice du_max * dt
+# around the command sent at the NaN tick (u = (0.06, 0.2) against a box of +-(0.03, 0.1)).
 @pytest.mark.parametrize("task, mode", [("corridor_following", "none"), ("navigation", "none")])
 def test_rate_limit_holds_after_a_nan_time_stamp(task, mode):
     """Ticks at t = 0, (NaN), 0.10 s, one period (0.05 s) apart: the command after the NaN tick
@@ -168,7 +165,7 @@ def test_rate_limit_holds_after_a_nan_time_stamp(task, mode):
     level0_ok(ctrl, u_prev, cmd.u, dt)
     u_prev = cmd.u
     cmd = ctrl.step(obs(2 * dt, [1.0, 1.0]))
-    level0_ok(ctrl, u_prev, cmd.u, dt)  # actual: u = (0.06, 0.2), box (+-0.03, +-0.1)
+    level0_ok(ctrl, u_prev, cmd.u, dt)  # the bug gave u = (0.06, 0.2), box +-(0.03, 0.1)
 
 
 # -- faults: untrusted inputs stop the chair at the rate limit -----------------------------------

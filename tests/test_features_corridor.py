@@ -23,33 +23,9 @@ from qpctl.features import (
     not_seen,
     theta_m_from_boundaries,
 )
+from fd import close, fd_jacobian
 from qpctl.frames import Mount
 from sim.sensors import boundary_angles, camera_coordinates, corridor_features
-
-DT = 1e-5  # central-difference step: truncation ~1e-10 |f'''|, rounding ~1e-11
-
-
-def close(a, b) -> bool:
-    """The brief's entry-wise tolerance |a - b| <= 1e-6 + 1e-4 |b| (b the analytic value)."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return bool(np.all(np.abs(a - b) <= 1e-6 + 1e-4 * np.abs(b)))
-
-
-def flow(pose, u, t: float) -> np.ndarray:
-    """Exact unicycle flow for constant u = (v, omega) over time t."""
-    x, y, th = pose
-    v, om = u
-    if abs(om) < 1e-12:
-        return np.array([x + v * t * np.cos(th), y + v * t * np.sin(th), th])
-    th1 = th + om * t
-    return np.array([x + v / om * (np.sin(th1) - np.sin(th)), y - v / om * (np.cos(th1) - np.cos(th)), th1])
-
-
-def fd_jacobian(feature, pose) -> np.ndarray:
-    """d feature / du by central differences along u = (1, 0) and (0, 1)."""
-    units = ((1.0, 0.0), (0.0, 1.0))
-    cols = [(feature(flow(pose, u, DT)) - feature(flow(pose, u, -DT))) / (2 * DT) for u in units]
-    return np.column_stack(cols)
 
 
 def true_s(mount: Mount, width: float):

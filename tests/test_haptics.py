@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import Phase, assume, example, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from qpctl.blend.analytic import projection_blend
@@ -177,13 +177,13 @@ def test_passive_form_cancels_the_force(js, J, e, h, lam, intended, force):
     """(4.10) fed the stick command and v_f gives the u of (4.7) fed the hand-only command.
 
     Mathematically the two are identical (v_stick - v_f = v_hand); the only difference allowed is
-    the rounding of that one subtraction, at most an ulp of the stick command, carried through
-    P = I - J^(+H) J (spectral norm <= 1 for activations in [0, 1])."""
+    round-off: the subtraction v_stick - v_f (an ulp of the stick command), carried through
+    P = I - J^(+H) J (spectral norm <= 1 for activations in [0, 1]), and the last ulp of u."""
     v_stick, v_f = js.command(intended, force)
     v_hand, _ = js.command(intended, np.zeros(2))
     passive = projection_blend(v_stick, J, e, h, lam, v_f=v_f)
     hand = projection_blend(v_hand, J, e, h, lam)
-    tol = 4 * EPS * (np.abs(v_stick).max() + np.abs(v_f).max())
+    tol = 8 * EPS * (np.abs(v_stick).max() + np.abs(v_f).max() + np.abs(hand.u).max() + np.abs(hand.v_r).max())
     np.testing.assert_allclose(passive.u, hand.u, rtol=0, atol=tol)
     np.testing.assert_array_equal(passive.JpJ, hand.JpJ)
 
@@ -213,16 +213,10 @@ def test_active_force_moves_the_stick_along_the_correction(J, e, h, lam, v_int):
         assert float((v_stick - v_hand) @ (u - v_hand)) > 0.0
 
 
-FORCE_OVERSHOOT = (
-    "qpctl/haptics.py force_feedback: the force magnitude alpha_F f_max share (capped) does not "
-    "shrink with the correction u - v_op, so for a small correction the stick is pushed past u "
-    "(and the force flips direction at full size as v_op crosses u)"
-)
-
-
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=FORCE_OVERSHOOT)
-@settings(deadline=None, max_examples=300, derandomize=True, database=None,
-          phases=(Phase.explicit, Phase.generate))
+# Regression: at e08386d, force_feedback's size alpha_F f_max share (capped) did not shrink with
+# the correction u - v_op, so a small correction pushed the stick past u (and the force flipped
+# direction at full size as v_op crossed u). These tests failed there.
+@settings(deadline=None, max_examples=300)
 @given(*active_args)
 # the smallest failing case: the task takes full control of omega (share 1, |F| = cap 2.2 N) for
 # a correction of 0.031 rad/s; the stick moves 2.2 / 25 = 0.088 rad/s, to 0.057 rad/s past u
@@ -233,6 +227,21 @@ def test_active_force_brings_the_stick_closer_to_u(J, e, h, lam, v_int):
     v_hand, u, F, v_stick = _active_case(js, J, e, h, lam, v_int, params)
     if np.any(F != 0.0):
         assert np.linalg.norm(v_stick - u) < np.linalg.norm(v_hand - u)
+
+
+@settings(deadline=None, max_examples=200)
+@given(joysticks(), *active_args)
+def test_active_force_never_overshoots_a_matched_stick(js, J, e, h, lam, frac):
+    # any spring stick, with the force sized for its stiffness and scaled to its axes
+    params = ForceParams(stick_stiffness=js.k_hand + js.k_stick, u_scale=js.u_scale)
+    v_int = frac * np.asarray(js.u_scale)  # inside the stick's range
+    v_hand, u, F, v_stick = _active_case(js, J, e, h, lam, v_int, params)
+    if np.any(F != 0.0):
+        assert np.linalg.norm(v_stick - u) < np.linalg.norm(v_hand - u)
+        # never past u along the correction, up to the rounding of the stick's arithmetic
+        c = u - v_hand
+        ulp = 16 * EPS * (1.0 + np.abs(v_stick).max() + np.abs(v_hand).max())
+        assert float((v_stick - v_hand) @ c) <= float(c @ c) + ulp * np.linalg.norm(c)
 
 
 def test_active_force_brings_the_stick_closer_to_u_large_correction():
@@ -256,12 +265,11 @@ def _steady_command(cfg, v_int, ticks=80):
     return cmd.force, cmd.u
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=FORCE_OVERSHOOT)
 def test_active_force_brings_the_stick_closer_to_u_small_correction():
     """Reproduction through the controller: the user already turns away from the wall almost as
     much as the blend would. h_xf = 0.5, so the share is 0.5 and |F| = 0.7 * 3.3 * 0.5 = 1.155 N
     for a correction of only ~0.006 rad/s; the spring stick (k_hand 20, k_stick 5 N per unit
-    deflection) then moves 1.155 / 25 = 0.046 rad/s, overshooting u by ~0.040 rad/s."""
+    deflection) then moved 1.155 / 25 = 0.046 rad/s, overshooting u by ~0.040 rad/s (e08386d)."""
     cfg = ControllerConfig()
     js = SpringJoystick()
     v_int = np.array([0.5, -0.12])

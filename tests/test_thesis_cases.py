@@ -15,8 +15,8 @@ from qpctl.features.corridor import desired_theta_m
 from qpctl.haptics import force_feedback_printed
 from qpctl.inverse import continuous_pinv
 from qpctl.features.corridor import CorridorFeatures, corridor_jacobian
-from sim.config import CONFIGS, load_scenario
-from sim.runner import prepare, simulate
+from sim.config import CONFIGS
+from sim.runner import run_variant
 from sim.sensors import corridor_features
 
 SCENARIOS = CONFIGS / "scenarios"
@@ -24,18 +24,8 @@ SCENARIOS = CONFIGS / "scenarios"
 
 def run(name: str, controller: dict | None = None, user: dict | None = None, seed: int | None = None,
         robot: dict | None = None):
-    scn, base = load_scenario(SCENARIOS / f"{name}.yaml")
-    update = {}
-    if controller:
-        update["controller"] = {**scn.controller, **controller}
-    if user:
-        update["user"] = scn.user.model_copy(update=user)
-    if robot:
-        update["robot"] = scn.robot.model_copy(update=robot)
-    if seed is not None:
-        update["seed"] = seed
-    setup = prepare(scn.model_copy(update=update), base)
-    return setup, simulate(setup)
+    r = run_variant(SCENARIOS / f"{name}.yaml", controller, user, robot, seed)
+    return r.setup, r
 
 
 @lru_cache(maxsize=None)
