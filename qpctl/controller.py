@@ -26,7 +26,9 @@ from .blend.analytic import (
 from .features.corridor import CorridorFeatures, corridor_jacobian
 from .features.doorpost import DoorpostFeature
 from .frames import Mount
+from .blend.qp import qp_doorway, qp_interval, qp_linear, qp_projection
 from .haptics import ForceParams, force_feedback
+from .hqp import DEFAULT_SOLVER, SOLVERS, HQPResult
 from .laws import (
     CorridorLawGains,
     DoorwayLawParams,
@@ -42,10 +44,14 @@ Array = NDArray[np.float64]
 X_F_AT_INFINITY = 1e3
 
 TASK_MODES = {
-    "corridor_following": ("none", "autonomous", "analytic"),
-    "doorway_passing": ("none", "autonomous", "analytic"),
-    "navigation": ("none", "autonomous", "analytic", "analytic_uniform"),
+    "corridor_following": ("none", "autonomous", "analytic", "qp_projection", "qp_interval"),
+    "doorway_passing": ("none", "autonomous", "analytic", "qp_doorway"),
+    "navigation": ("none", "autonomous", "analytic", "analytic_uniform", "qp_linear"),
 }
+
+
+class _Unsafe(Exception):
+    """Raised inside a tick when the blend cannot give a trusted command (a failed QP)."""
 
 
 @dataclass(frozen=True)
@@ -93,6 +99,7 @@ class ControllerConfig:
     doorway_assist: DoorwayAssistParams = DoorwayAssistParams()
     fov_fade: float = 0.15  # a doorpost's weight fades over this angle before the image edge [rad]
     force: ForceParams = ForceParams()
+    solver: str = DEFAULT_SOLVER  # QP modes: any name of qpctl.hqp.SOLVERS
     danger_min: float = 0.5  # d_A_min of (7.8), 7.3.1
     danger_max: float = 3.0  # d_A_max of (7.8), 7.3.1
 
@@ -104,6 +111,8 @@ class ControllerConfig:
             raise ValueError(f"mode: {self.mode!r} is not a mode of task {self.task!r} ({', '.join(modes)})")
         if self.dt <= 0 or self.joystick_timeout <= 0 or self.fade_time <= 0:
             raise ValueError("dt, joystick_timeout and fade_time must be positive")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver: {self.solver!r} is not one of {', '.join(SOLVERS)}")
 
 
 @dataclass(frozen=True)
@@ -157,6 +166,7 @@ class SharedController:
         self._hold: dict[int, float] = {}
         self._target: int | None = None
         self._last_level: dict[int, float] = {}
+        self._warm: tuple = ()
 
     @property
     def theta_m_star(self) -> float:
@@ -176,9 +186,12 @@ class SharedController:
                 return self._safe(dt, "stale_joystick")
             limits = self.robot.limits
             v_op = self._limit_user(np.asarray(obs.v_op, dtype=float), dt)
-            u_blend, assist, force, diag = self._blend(obs, v_op, dt, faults)
+            box = limits.level0_box(self.u_prev, dt)
+            u_blend, assist, force, diag = self._blend(obs, v_op, dt, box, faults)
             if not _finite(u_blend, assist, force):
                 return self._safe(dt, "non_finite_output", faults)
+        except _Unsafe as exc:
+            return self._safe(dt, str(exc), faults)
         except Exception as exc:  # the loop must never raise: record and stop safely
             return self._safe(dt, f"internal_error:{type(exc).__name__}", faults)
         u = limits.clamp(u_blend, self.u_prev, dt)
@@ -223,16 +236,26 @@ class SharedController:
         return Command(u, zero, zero, u, zero, False, {}, tuple((faults or []) + [fault]))
 
     # -- modes ------------------------------------------------------------------------------
-    def _blend(self, obs: Observation, v_op: Array, dt: float, faults: list[str]):
+    def _blend(self, obs: Observation, v_op: Array, dt: float, box, faults: list[str]):
         c = self.config
         zero = np.zeros(2)
         if c.mode == "none":
             return v_op, zero, zero, {}
         if c.task == "corridor_following":
-            return self._corridor(obs, v_op, dt, faults)
+            return self._corridor(obs, v_op, dt, box, faults)
         if c.task == "doorway_passing":
-            return self._doorway(obs, v_op, faults)
-        return self._navigation(obs, v_op, faults)
+            return self._doorway(obs, v_op, box, faults)
+        return self._navigation(obs, v_op, box, faults)
+
+    def _qp(self, result: HQPResult, diag: dict[str, float]) -> Array:
+        """The QP's command, or the safe command when the solve failed."""
+        if not result.ok:
+            raise _Unsafe(f"qp_{result.status}")
+        self._warm = result.warm
+        diag["solve_us"] = result.solve_time * 1e6
+        for i, level in enumerate(result.levels):
+            diag[f"residual_{i + 1}"] = level.residual
+        return result.u
 
     def _corridor_features(self, obs: Observation, dt: float, faults: list[str]) -> CorridorFeatures | None:
         """Latest trusted corridor features, and the visibility weight that fades the task."""
@@ -247,12 +270,12 @@ class SharedController:
             faults.append("corridor_features_lost")
         return self._corridor_last
 
-    def _corridor(self, obs: Observation, v_op: Array, dt: float, faults: list[str]):
+    def _corridor(self, obs: Observation, v_op: Array, dt: float, box, faults: list[str]):
         c = self.config
         f = self._corridor_features(obs, dt, faults)
         seen = self._corridor_seen
         if f is None:
-            return (v_op if c.mode == "analytic" else np.array([c.v_star, 0.0])), np.zeros(2), np.zeros(2), {}
+            return (np.array([c.v_star, 0.0]) if c.mode == "autonomous" else v_op), np.zeros(2), np.zeros(2), {}
         if c.mode == "autonomous":
             if c.printed_laws:
                 w = corridor_following_printed(f, c.corridor_mount, c.v_star, c.corridor_law.lam, self.theta_m_star)
@@ -264,12 +287,33 @@ class SharedController:
         J = corridor_jacobian(f, c.corridor_mount)
         e = np.array([f.x_f, f.theta_m - a.theta_m_star])
         h = seen * np.array([a.x_f.activation(f.x_f), a.theta_m.activation(f.theta_m)])
+        if c.mode in ("qp_projection", "qp_interval"):
+            return self._corridor_qp(f, J, e, h, seen, v_op, box)
         blend = projection_blend(v_op, J, e, h, a.lam, obs.v_f, plain=a.plain_inverse, metric=np.array(a.metric))
         diag = {"h_xf": h[0], "h_theta_m": h[1], "v_r": blend.v_r[0], "omega_r": blend.v_r[1],
                 "visibility": seen, "share": float(np.linalg.norm(blend.JpJ, 2))}
         return blend.u, np.clip(np.diag(blend.JpJ), 0.0, 1.0), np.zeros(2), diag
 
-    def _doorway(self, obs: Observation, v_op: Array, faults: list[str]):
+    def _corridor_qp(self, f: CorridorFeatures, J: Array, e: Array, h: Array, seen: float, v_op: Array, box):
+        c, a = self.config, self.config.corridor_assist
+        diag = {"h_xf": h[0], "h_theta_m": h[1], "visibility": seen}
+        metric = np.array(a.metric)
+        if c.mode == "qp_projection":
+            result = qp_projection(v_op, J, e, h, a.lam, *box, metric, c.solver, self._warm)
+            diag["share"] = float(np.max(h))
+        else:
+            s = f.as_array()
+            lower = np.array([a.x_f.lower_safe, a.theta_m.lower_safe])
+            upper = np.array([a.x_f.upper_safe, a.theta_m.upper_safe])
+            # a feature that is not seen fades out: its interval widens to nothing
+            far = (1.0 - seen) * 1e3
+            result = qp_interval(v_op, J, s, np.minimum(lower, s) - far, np.maximum(upper, s) + far, a.lam, *box,
+                                 metric, c.solver, self._warm)
+            diag["share"] = 1.0
+        u = self._qp(result, diag)
+        return u, (np.abs(u - v_op) > 1e-6).astype(float), np.zeros(2), diag
+
+    def _doorway(self, obs: Observation, v_op: Array, box, faults: list[str]):
         """(3.30) alone (autonomous) or shared by (4.13) with alpha per doorpost, largest used."""
         c = self.config
         law = doorway_passing_printed if c.printed_laws else doorway_passing
@@ -309,10 +353,12 @@ class SharedController:
         if c.mode == "autonomous":
             return np.array([c.v_star, omega_r]), np.array([0.0, 1.0]), np.zeros(2), diag
         # omega_r is computed for the speed (4.13a) actually drives, exp(-alpha) v_op
-        u = doorway_blend(v_op, omega_r, alpha)
-        return u, np.array([1.0 - np.exp(-alpha), alpha]), np.zeros(2), diag
+        assist = np.array([1.0 - np.exp(-alpha), alpha])
+        if c.mode == "qp_doorway":
+            return self._qp(qp_doorway(v_op, omega_r, alpha, *box, c.solver, self._warm), diag), assist, np.zeros(2), diag
+        return doorway_blend(v_op, omega_r, alpha), assist, np.zeros(2), diag
 
-    def _navigation(self, obs: Observation, v_op: Array, faults: list[str]):
+    def _navigation(self, obs: Observation, v_op: Array, box, faults: list[str]):
         """(7.7) with A from the distance to danger (7.8)-(7.9), scaled by P_g (7.2.3)."""
         c = self.config
         if obs.v_r is None or obs.danger_distance is None or not _finite(obs.danger_distance):
@@ -323,7 +369,10 @@ class SharedController:
             return v_r, np.ones(2), np.zeros(2), {}
         A = danger_assistance(obs.danger_distance, c.danger_min, c.danger_max, c.mode == "analytic_uniform",
                               obs.confidence)
-        return linear_blend(v_op, v_r, A), A, np.zeros(2), {"alpha_v": A[0], "alpha_omega": A[1]}
+        diag = {"alpha_v": A[0], "alpha_omega": A[1]}
+        if c.mode == "qp_linear":
+            return self._qp(qp_linear(v_op, v_r, A, *box, c.solver, self._warm), diag), A, np.zeros(2), diag
+        return linear_blend(v_op, v_r, A), A, np.zeros(2), diag
 
 
 def doorpost_weight(f: DoorpostFeature, mount: Mount, fade: float) -> float:

@@ -200,6 +200,7 @@ class ControllerSpec(Strict):
     fov_fade: float = Field(0.15, ge=0)
     doorpost_clearance: float = Field(0.1, ge=0)
     force: dict[str, Any] = {}
+    solver: str = "daqp"
     danger: tuple[float, float] = (0.5, 3.0)
 
 
@@ -367,6 +368,7 @@ def load_controller(scn: Scenario, base: Path, robot: Unicycle, models: dict[str
             doorway_assist=_build(DoorwayAssistParams, spec.doorway_assist, "controller.doorway_assist"),
             fov_fade=spec.fov_fade,
             force=_build(ForceParams, spec.force, "controller.force"),
+            solver=spec.solver,
             danger_min=spec.danger[0],
             danger_max=spec.danger[1],
         ),

@@ -1,0 +1,74 @@
+"""The QP recasts of the analytic blends, solved by the prioritised QP of :mod:`qpctl.hqp`.
+
+Every form has the velocity box and the rate bounds as its hard level 0, so its output needs no
+clamping afterwards; away from the bounds each reproduces its analytic counterpart (the
+equivalences are tests in ``tests/test_blend_qp.py``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..hqp import DEFAULT_SOLVER, HQPResult, solve_hqp
+from ..task import Task, equality, interval, track
+
+Array = NDArray[np.float64]
+
+# weights below this drop a row: a zero weight leaves its slack free, the row does nothing
+_ZERO_WEIGHT = 1e-12
+
+
+def _weighted_track(name: str, target: Array, weights: Array) -> Task | None:
+    keep = np.asarray(weights) > _ZERO_WEIGHT
+    return track(name, target, np.where(keep, weights, 1.0)).select(keep)
+
+
+def qp_linear(v_op: Array, v_r: Array, A: Array, lo: Array, hi: Array, solver: str = DEFAULT_SOLVER,
+              warm=()) -> HQPResult:
+    """(7.7) as one level: min ||u - v_op||^2_(I - A) + ||u - v_r||^2_A under level 0, whose
+    unconstrained optimum is exactly (I - A) v_op + A v_r."""
+    A = np.clip(np.asarray(A, dtype=float), 0.0, 1.0)
+    tasks = [t for t in (_weighted_track("user", v_op, 1.0 - A), _weighted_track("robot", v_r, A)) if t is not None]
+    if not tasks:  # cannot happen for A in [0, 1]: one of the two weights is at least 1/2
+        tasks = [track("user", v_op)]
+    return solve_hqp([tasks], lo, hi, solver, warm=warm)
+
+
+def qp_doorway(v_op: Array, omega_r: float, alpha: float, lo: Array, hi: Array, solver: str = DEFAULT_SOLVER,
+               warm=()) -> HQPResult:
+    """(4.13) as (7.7)'s QP: v_r = (0, omega_r) with A = diag(1 - exp(-alpha), alpha) gives
+    v = exp(-alpha) v_op and omega = (1 - alpha) omega_op + alpha omega_r away from the bounds."""
+    A = np.array([1.0 - np.exp(-alpha), alpha])
+    return qp_linear(v_op, np.array([0.0, omega_r]), A, lo, hi, solver, warm)
+
+
+def qp_projection(v_op: Array, J: Array, e: Array, h: Array, lam: float, lo: Array, hi: Array,
+                  metric: Array | None = None, solver: str = DEFAULT_SOLVER, warm=()) -> HQPResult:
+    """(4.7) as two levels: the activated feature rows, then the user.
+
+    Row i asks J_i u = h_i (-lambda e_i) + (1 - h_i) J_i v_bar, with v_bar the user's command
+    clipped to level 0: at h_i = 1 it is the feature task of (4.6), at h_i = 0 it asks only for
+    what the user's (feasible) command already does, so the command moves continuously with the
+    activations, and with binary activations the two levels give exactly (4.7): the user's
+    command projected on the null space of the active rows, plus the task's correction. The user
+    level uses the same metric as the analytic blend (``metric``, diagonal).
+    """
+    h = np.asarray(h, dtype=float)
+    v_bar = np.clip(v_op, lo, hi)
+    target = h * (-lam * np.asarray(e, dtype=float)) + (1.0 - h) * (J @ v_bar)
+    feature = equality("features", J, target).select(h > 0.0)
+    user = track("user", v_op, None if metric is None else np.asarray(metric, dtype=float))
+    levels = [[feature]] if feature is not None else []
+    return solve_hqp(levels + [[user]], lo, hi, solver, warm=warm)
+
+
+def qp_interval(v_op: Array, J: Array, s: Array, lower: Array, upper: Array, lam: float, lo: Array, hi: Array,
+                metric: Array | None = None, solver: str = DEFAULT_SOLVER, warm=()) -> HQPResult:
+    """The corridor features as interval tasks above the user, no activation function at all:
+    lambda (s- - s) <= J u <= lambda (s+ - s), so no feature may leave [s-, s+]; below that
+    the user's command, as closely as the intervals allow."""
+    s = np.asarray(s, dtype=float)
+    keep = interval("features", J, lam * (np.asarray(lower) - s), lam * (np.asarray(upper) - s), gain=lam)
+    user = track("user", v_op, None if metric is None else np.asarray(metric, dtype=float))
+    return solve_hqp([[keep], [user]], lo, hi, solver, warm=warm)

@@ -1,0 +1,144 @@
+"""Lexicographic (strict-priority) QP over qpsolvers: the cascade of Kanoun et al. 2011.
+
+Level 0 is the hard box lo <= u <= hi (the velocity bounds intersected with the rate bounds
+around u_prev, :meth:`qpctl.robot.Limits.level0_box`, never empty). Level p >= 1 is a list of
+tasks; with one slack w_i per row it solves
+
+    min  sum_i rho_i w_i^2 + eps ||u||^2
+    s.t. lo <= u <= hi,  lower_i <= a_i u - w_i <= upper_i   (rows of level p),
+         every row of a higher level kept within its optimal slack (plus a tolerance),
+
+so a lower level can never make a higher one worse: a higher row that was met stays met (as an
+inequality, not an equality, which leaves lower levels the freedom an interval allows), and
+one that could not be met keeps the violation it had. ``eps`` (REGULARISATION) only makes each
+level's solution unique; its effect on u is below 1e-8 for commands of order 1.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import qpsolvers
+from numpy.typing import ArrayLike, NDArray
+
+from .task import Task
+
+Array = NDArray[np.float64]
+
+REGULARISATION = 1e-9
+SOLVERS = ("daqp", "quadprog", "osqp", "proxqp", "clarabel")
+DEFAULT_SOLVER = "daqp"
+# how far a higher level's row may move beyond its optimal slack: the solvers' accuracy
+SLACK_ABS_TOL = 1e-10
+SLACK_REL_TOL = 1e-8
+# tightened tolerances: OSQP at its defaults can call an infeasible point solved (osqp#273)
+_SOLVER_OPTIONS = {
+    "osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polish=True, max_iter=20000, verbose=False),
+    "proxqp": dict(eps_abs=1e-10, eps_rel=0.0, verbose=False),
+    "clarabel": dict(tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10, verbose=False),
+}
+
+
+@dataclass(frozen=True)
+class LevelResult:
+    names: tuple[str, ...]
+    slack: Array  # the optimal slack of each row of the level
+    residual: float  # sqrt(sum rho w^2): the level's weighted residual
+
+
+@dataclass(frozen=True)
+class HQPResult:
+    u: Array
+    levels: tuple[LevelResult, ...]
+    status: str  # "optimal", or "failed: <why>" (u is then the box point nearest u_ref)
+    solve_time: float  # seconds spent inside the solver calls
+    warm: tuple[Array, ...] = ()  # each level's primal solution, to warm-start the next tick
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "optimal"
+
+
+class SolverError(RuntimeError):
+    pass
+
+
+def _rows(tasks: Sequence[Task]) -> tuple[Array, Array, Array, Array, tuple[str, ...]]:
+    A = np.vstack([t.A for t in tasks])
+    lo = np.concatenate([t.lower for t in tasks])
+    hi = np.concatenate([t.upper for t in tasks])
+    w = np.concatenate([t.weights for t in tasks])
+    return A, lo, hi, w, tuple(t.name for t in tasks)
+
+
+def _two_sided(A: Array, lo: Array, hi: Array) -> tuple[Array, Array]:
+    """G x <= h rows for lo <= A x <= hi, dropping the infinite sides."""
+    up, dn = np.isfinite(hi), np.isfinite(lo)
+    return np.vstack([A[up], -A[dn]]), np.concatenate([hi[up], -lo[dn]])
+
+
+def _solve(P, q, G, h, lb, ub, solver: str, initvals) -> Array:
+    problem = qpsolvers.Problem(P, q, G if G.size else None, h if h.size else None, lb=lb, ub=ub)
+    kwargs = dict(_SOLVER_OPTIONS.get(solver, {}))
+    if initvals is not None and solver in ("osqp", "proxqp"):
+        kwargs["initvals"] = initvals
+    sol = qpsolvers.solve_problem(problem, solver=solver, **kwargs)
+    if sol.x is None or not sol.found or not np.all(np.isfinite(sol.x)):
+        raise SolverError(f"{solver} found no solution")
+    return np.asarray(sol.x, dtype=float)
+
+
+def solve_hqp(
+    levels: Sequence[Sequence[Task]],
+    lo: ArrayLike,
+    hi: ArrayLike,
+    solver: str = DEFAULT_SOLVER,
+    regularisation: float = REGULARISATION,
+    warm: Sequence[Array] = (),
+) -> HQPResult:
+    """Solve the levels in order under the box lo <= u <= hi (level 0).
+
+    Empty levels are skipped. The returned u is always inside the box: on a solver failure it
+    is the box point nearest the origin and ``status`` says what failed (the controller then
+    falls back to its safe command).
+    """
+    if solver not in SOLVERS:
+        raise ValueError(f"solver {solver!r} is not one of {', '.join(SOLVERS)}")
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    m = lo.size
+    fixed_G = np.zeros((0, m))
+    fixed_h = np.zeros(0)
+    results: list[LevelResult] = []
+    primal: list[Array] = []
+    u = np.clip(np.zeros(m), lo, hi)
+    spent = 0.0
+    for p, tasks in enumerate(t for t in levels if len(t)):
+        A, l_, h_, rho, names = _rows(tasks)
+        k = A.shape[0]
+        Gc, hc = _two_sided(np.hstack([A, -np.eye(k)]), l_, h_)
+        G = np.vstack([np.hstack([fixed_G, np.zeros((fixed_G.shape[0], k))]), Gc])
+        h = np.concatenate([fixed_h, hc])
+        P = np.diag(np.concatenate([np.full(m, regularisation), rho]))
+        q = np.zeros(m + k)
+        lb = np.concatenate([lo, np.full(k, -np.inf)])
+        ub = np.concatenate([hi, np.full(k, np.inf)])
+        init = warm[p] if p < len(warm) and warm[p].shape == (m + k,) else None
+        t0 = time.perf_counter()
+        try:
+            x = _solve(P, q, G, h, lb, ub, solver, init)
+        except Exception as exc:  # noqa: BLE001 - any solver failure becomes a status
+            return HQPResult(u, tuple(results), f"failed: level {p + 1}: {exc}", spent + time.perf_counter() - t0)
+        spent += time.perf_counter() - t0
+        u = np.clip(x[:m], lo, hi)
+        y = A @ u
+        slack = y - np.clip(y, l_, h_)
+        tol = SLACK_ABS_TOL + SLACK_REL_TOL * np.abs(slack)
+        # hold this level at its optimum: relax each bound by the slack it needed, no more
+        Gf, hf = _two_sided(A, l_ + np.minimum(slack, 0.0) - tol, h_ + np.maximum(slack, 0.0) + tol)
+        fixed_G, fixed_h = np.vstack([fixed_G, Gf]), np.concatenate([fixed_h, hf])
+        results.append(LevelResult(names, slack, float(np.sqrt(rho @ slack**2))))
+        primal.append(x)
+    return HQPResult(u, tuple(results), "optimal", spent, tuple(primal))

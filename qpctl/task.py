@@ -1,0 +1,138 @@
+"""Tasks of the prioritised QP: rows A u that should meet a target or stay in an interval.
+
+A task is k rows ``lower <= A u <= upper`` on the command u in R^m; an equality (least-squares)
+task has ``lower == upper == b``. The solver (:mod:`qpctl.hqp`) adds one slack per row and
+minimises the weighted squared slacks level by level. Builders turn the features of
+:mod:`qpctl.features` and distances to obstacles into tasks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .features.corridor import CorridorFeatures, corridor_jacobian
+from .features.doorpost import DoorpostFeature, doorpost_jacobian
+from .frames import Mount
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Task:
+    """Rows ``lower <= A u <= upper`` with per-row ``weights`` > 0 on their slacks.
+
+    The ``gain`` has already been applied to the bounds by the builders (it is kept for
+    diagnostics). Infinite bounds are allowed on one side of a row, not on both.
+    """
+
+    name: str
+    A: Array
+    lower: Array
+    upper: Array
+    weights: Array = field(default=None)  # type: ignore[assignment]
+    gain: float = 1.0
+
+    def __post_init__(self) -> None:
+        A = np.atleast_2d(np.asarray(self.A, dtype=float))
+        k = A.shape[0]
+        lo = np.broadcast_to(np.asarray(self.lower, dtype=float), (k,)).copy()
+        hi = np.broadcast_to(np.asarray(self.upper, dtype=float), (k,)).copy()
+        w = np.ones(k) if self.weights is None else np.broadcast_to(np.asarray(self.weights, dtype=float), (k,)).copy()
+        if not np.all(np.isfinite(A)):
+            raise ValueError(f"task {self.name}: A must be finite")
+        if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo > hi):
+            raise ValueError(f"task {self.name}: need lower <= upper, no NaN")
+        if np.any(np.isinf(lo) & np.isinf(hi)):
+            raise ValueError(f"task {self.name}: a row needs at least one finite bound")
+        if np.any(~np.isfinite(w)) or np.any(w <= 0):
+            raise ValueError(f"task {self.name}: weights must be positive and finite")
+        object.__setattr__(self, "A", A)
+        object.__setattr__(self, "lower", lo)
+        object.__setattr__(self, "upper", hi)
+        object.__setattr__(self, "weights", w)
+
+    @property
+    def rows(self) -> int:
+        return self.A.shape[0]
+
+    def violation(self, u: ArrayLike) -> Array:
+        """Signed distance of each row's A u from its interval (0 inside): the optimal slack."""
+        y = self.A @ np.asarray(u, dtype=float)
+        return y - np.clip(y, self.lower, self.upper)
+
+    def select(self, keep: ArrayLike) -> "Task | None":
+        """The task restricted to the rows where ``keep`` is true (None when no row is left)."""
+        keep = np.asarray(keep, dtype=bool)
+        if not np.any(keep):
+            return None
+        return Task(self.name, self.A[keep], self.lower[keep], self.upper[keep], self.weights[keep], self.gain)
+
+
+def equality(name: str, A: ArrayLike, b: ArrayLike, weights: ArrayLike | None = None, gain: float = 1.0) -> Task:
+    b = np.asarray(b, dtype=float)
+    return Task(name, A, b, b, weights, gain)
+
+
+def interval(name: str, A: ArrayLike, lower: ArrayLike, upper: ArrayLike, weights: ArrayLike | None = None,
+             gain: float = 1.0) -> Task:
+    return Task(name, A, lower, upper, weights, gain)
+
+
+def track(name: str, target: ArrayLike, weights: ArrayLike | None = None) -> Task:
+    """u = target (the user's v_op, or a planner's v_r), one row per command component."""
+    target = np.asarray(target, dtype=float)
+    return equality(name, np.eye(target.size), target, weights)
+
+
+def corridor_task(f: CorridorFeatures, mount: Mount, lam: float, s_star: ArrayLike) -> Task:
+    """The corridor features as an equality task: J u = -lambda (s - s*), the task of (4.6)."""
+    J = corridor_jacobian(f, mount)
+    e = f.as_array() - np.asarray(s_star, dtype=float)
+    return equality("corridor", J, -lam * e, gain=lam)
+
+
+def corridor_interval_task(f: CorridorFeatures, mount: Mount, lam: float, lower: ArrayLike, upper: ArrayLike) -> Task:
+    """The corridor features kept in [lower, upper]: lambda (s- - s) <= J u <= lambda (s+ - s).
+
+    With s_dot = J u this bounds the rate at which a feature approaches a limit by lambda times
+    the distance left, so a feature inside its interval never crosses it (in continuous time).
+    """
+    J = corridor_jacobian(f, mount)
+    s = f.as_array()
+    return interval("corridor_interval", J, lam * (np.asarray(lower) - s), lam * (np.asarray(upper) - s), gain=lam)
+
+
+def doorpost_task(f: DoorpostFeature, mount: Mount, lam: float, phi_star: float, rate_row: ArrayLike | None = None) -> Task:
+    """The doorpost bearing: (phi_dot - phi_dot*) = -lambda (phi_d - phi_d*), one row of (3.23)
+    (minus the row of d phi_d*/du of (3.24)-(3.26) when given)."""
+    row = doorpost_jacobian(f, mount)[0]
+    if rate_row is not None:
+        row = row - np.ravel(rate_row)
+    return equality("doorpost", row[None, :], np.array([-lam * (f.phi_d - phi_star)]), gain=lam)
+
+
+def distance_constraint(name: str, d: ArrayLike, grad: ArrayLike, d_safe: float, dt: float) -> Task:
+    """Stay at least d_safe away one tick ahead: d + dt grad(d) . q_dot(u) >= d_safe.
+
+    ``grad`` holds, per row, the gradient of the distance with respect to u already composed
+    with the kinematics (grad(d) . G(x)), so the row is grad . u >= (d_safe - d) / dt.
+    """
+    d = np.atleast_1d(np.asarray(d, dtype=float))
+    G = np.atleast_2d(np.asarray(grad, dtype=float))
+    return interval(name, G, (d_safe - d) / dt, np.inf)
+
+
+def barrier_constraint(name: str, d: ArrayLike, grad: ArrayLike, d_safe: float, gamma: float) -> Task:
+    """Control-barrier form: grad(d) . q_dot(u) >= -gamma (d - d_safe)."""
+    d = np.atleast_1d(np.asarray(d, dtype=float))
+    G = np.atleast_2d(np.asarray(grad, dtype=float))
+    return interval(name, G, -gamma * (d - d_safe), np.inf, gain=gamma)
+
+
+def stack(name: str, tasks: list[Task]) -> Task:
+    """Several tasks as one (rows one after another), for a level that weights them together."""
+    return Task(name, np.vstack([t.A for t in tasks]), np.concatenate([t.lower for t in tasks]),
+                np.concatenate([t.upper for t in tasks]), np.concatenate([t.weights for t in tasks]))
