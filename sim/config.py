@@ -200,7 +200,7 @@ class ControllerSpec(Strict):
     fov_fade: float = Field(0.15, ge=0)
     doorpost_clearance: float = Field(0.1, ge=0)
     force: dict[str, Any] = {}
-    solver: str = "daqp"
+    solver: str = "quadprog"
     danger: tuple[float, float] = (0.5, 3.0)
 
 

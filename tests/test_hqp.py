@@ -1,0 +1,178 @@
+"""The lexicographic QP: level 0 always holds, priorities are strict, slacks absorb conflicts.
+
+Property tests run at least 2,000 examples each (the issue's floor for CI).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from qpctl.hqp import SOLVERS, solve_hqp
+from qpctl.robot import Limits
+from qpctl.task import Task, barrier_constraint, distance_constraint, equality, interval, stack, track
+
+N = 2000
+coef = st.floats(-3.0, 3.0, allow_nan=False)
+val = st.floats(-2.0, 2.0, allow_nan=False)
+
+
+@st.composite
+def boxes(draw):
+    """Level 0 from random velocity bounds, rate bounds and previous commands (inside or far
+    outside the velocity box)."""
+    lo = np.array([draw(st.floats(-1.0, 0.0)), draw(st.floats(-2.0, 0.0))])
+    hi = lo + np.array([draw(st.floats(0.05, 2.0)), draw(st.floats(0.05, 3.0))])
+    du = np.array([draw(st.floats(0.05, 3.0)), draw(st.floats(0.05, 5.0))])
+    u_prev = np.array([draw(st.floats(-3.0, 3.0)), draw(st.floats(-4.0, 4.0))])
+    dt = draw(st.floats(0.01, 0.2))
+    lim = Limits(lo, hi, du)
+    return lim.level0_box(u_prev, dt)
+
+
+@st.composite
+def tasks(draw, name="t"):
+    k = draw(st.integers(1, 3))
+    A = np.array([[draw(coef), draw(coef)] for _ in range(k)])
+    kind = draw(st.sampled_from(["equality", "interval", "lower"]))
+    b = np.array([draw(val) for _ in range(k)])
+    w = np.array([draw(st.floats(0.1, 10.0)) for _ in range(k)])
+    if kind == "equality":
+        return equality(name, A, b, w)
+    if kind == "lower":
+        return interval(name, A, b, np.inf, w)
+    width = np.array([draw(st.floats(0.0, 1.0)) for _ in range(k)])
+    return interval(name, A, b - width, b + width, w)
+
+
+@st.composite
+def hierarchies(draw):
+    n = draw(st.integers(1, 3))
+    return [[draw(tasks(f"l{p}t{i}")) for i in range(draw(st.integers(1, 2)))] for p in range(n)]
+
+
+def residuals(levels, u):
+    out = []
+    for lv in levels:
+        w = np.concatenate([t.weights for t in lv])
+        viol = np.concatenate([t.violation(u) for t in lv])
+        out.append(float(np.sqrt(w @ viol**2)))
+    return out
+
+
+@settings(deadline=None, max_examples=N)
+@given(box=boxes(), levels=hierarchies())
+def test_every_output_lies_in_level_0(box, levels):
+    lo, hi = box
+    r = solve_hqp(levels, lo, hi)
+    assert r.ok
+    assert np.all(r.u >= lo - 1e-9) and np.all(r.u <= hi + 1e-9)
+
+
+@settings(deadline=None, max_examples=N)
+@given(box=boxes(), levels=hierarchies(), extra=tasks("extra"))
+def test_a_lower_priority_task_never_worsens_a_higher_level(box, levels, extra):
+    lo, hi = box
+    alone = solve_hqp(levels, lo, hi)
+    more = solve_hqp(levels + [[extra]], lo, hi)
+    assert alone.ok and more.ok
+    before, after = residuals(levels, alone.u), residuals(levels, more.u)
+    for b, a in zip(before, after):
+        assert a <= b + 1e-9 + 1e-7 * b
+
+
+@settings(deadline=None, max_examples=N)
+@given(box=boxes(), levels=hierarchies())
+def test_the_residuals_reported_are_those_of_the_returned_command(box, levels):
+    lo, hi = box
+    r = solve_hqp(levels, lo, hi)
+    for lv, res, got in zip(levels, residuals(levels, r.u), r.levels):
+        assert got.residual == pytest.approx(res, abs=1e-9)
+
+
+@settings(deadline=None, max_examples=N)
+@given(box=boxes(), v_op=st.tuples(val, val))
+def test_with_no_task_above_it_the_user_gets_the_command_clipped_to_level_0(box, v_op):
+    lo, hi = box
+    r = solve_hqp([[track("user", v_op)]], lo, hi)
+    assert r.u == pytest.approx(np.clip(v_op, lo, hi), abs=1e-7)
+
+
+@settings(deadline=None, max_examples=N)
+@given(box=boxes(), a=st.tuples(coef, coef), b=val, v_op=st.tuples(val, val))
+def test_conflicting_tasks_are_absorbed_by_slacks_while_level_0_holds(box, a, b, v_op):
+    """Two contradictory equalities on one level, and an unreachable one above them."""
+    lo, hi = box
+    a = np.array(a)
+    levels = [[equality("far", a[None, :], [100.0])],
+              [equality("p", a[None, :], [b]), equality("q", a[None, :], [b + 1.0])],
+              [track("user", v_op)]]
+    r = solve_hqp(levels, lo, hi)
+    assert r.ok
+    assert np.all(r.u >= lo - 1e-9) and np.all(r.u <= hi + 1e-9)
+    assert r.levels[0].residual > 0 or np.allclose(a, 0)
+
+
+@settings(deadline=None, max_examples=N)
+@given(box=boxes(), levels=hierarchies())
+def test_the_same_inputs_give_the_same_output(box, levels):
+    lo, hi = box
+    assert np.array_equal(solve_hqp(levels, lo, hi).u, solve_hqp(levels, lo, hi).u)
+
+
+def test_strict_priority_is_not_a_weighting():
+    """A tiny weight on the top level still beats a huge one below it."""
+    top = equality("top", [[1.0, 0.0]], [0.5], weights=[1e-6])
+    low = equality("low", [[1.0, 0.0]], [-0.5], weights=[1e6])
+    r = solve_hqp([[top], [low]], np.array([-1.0, -1.0]), np.array([1.0, 1.0]))
+    assert r.u[0] == pytest.approx(0.5, abs=1e-7)
+
+
+def test_interval_tasks_leave_lower_levels_free_inside_the_interval():
+    keep = interval("keep", [[1.0, 1.0]], [-0.2], [0.2])
+    user = track("user", [0.1, 0.05])
+    r = solve_hqp([[keep], [user]], -np.ones(2), np.ones(2))
+    assert r.u == pytest.approx([0.1, 0.05], abs=1e-8)
+    r = solve_hqp([[keep], [track("user", [0.5, 0.5])]], -np.ones(2), np.ones(2))
+    assert r.u.sum() == pytest.approx(0.2, abs=1e-8)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_every_solver_gives_the_same_hierarchy(solver):
+    J = np.array([[0.0, 1.2], [0.5, -0.7]])
+    levels = [[equality("f", J[:1], [0.1])], [interval("g", J[1:], [-0.1], [0.0])], [track("user", [0.4, 0.3])]]
+    ref = solve_hqp(levels, np.array([-0.3, -1.0]), np.array([1.0, 1.0]), solver="daqp")
+    r = solve_hqp(levels, np.array([-0.3, -1.0]), np.array([1.0, 1.0]), solver=solver)
+    assert r.ok
+    assert r.u == pytest.approx(ref.u, abs=1e-5)
+
+
+def test_unknown_solver_is_refused():
+    with pytest.raises(ValueError, match="solver"):
+        solve_hqp([[track("u", [0, 0])]], -np.ones(2), np.ones(2), solver="nope")
+
+
+def test_task_validation():
+    with pytest.raises(ValueError):
+        Task("bad", [[1.0, 0.0]], [1.0], [0.0])
+    with pytest.raises(ValueError):
+        Task("bad", [[1.0, 0.0]], [-np.inf], [np.inf])
+    with pytest.raises(ValueError):
+        Task("bad", [[np.nan, 0.0]], [0.0], [0.0])
+    with pytest.raises(ValueError):
+        Task("bad", [[1.0, 0.0]], [0.0], [0.0], weights=[0.0])
+
+
+def test_distance_and_barrier_constraints():
+    """d + dt grad . u >= d_safe, and grad . u >= -gamma (d - d_safe)."""
+    grad = np.array([[-1.0, 0.0]])  # moving forward closes the distance
+    t = distance_constraint("wall", [0.3], grad, 0.1, 0.05)
+    r = solve_hqp([[t], [track("user", [10.0, 0.0])]], np.array([-5.0, -1.0]), np.array([5.0, 1.0]))
+    assert 0.3 + 0.05 * float(grad[0] @ r.u) == pytest.approx(0.1, abs=1e-8)
+    b = barrier_constraint("wall", [0.3], grad, 0.1, 2.0)
+    r = solve_hqp([[b], [track("user", [10.0, 0.0])]], np.array([-5.0, -1.0]), np.array([5.0, 1.0]))
+    assert float(grad[0] @ r.u) == pytest.approx(-2.0 * 0.2, abs=1e-8)
+    s = stack("both", [t, b])
+    assert s.rows == 2
