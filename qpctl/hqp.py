@@ -11,7 +11,8 @@ tasks; with one slack w_i per row it solves
 so a lower level can never make a higher one worse: a higher row that was met stays met (as an
 inequality, not an equality, which leaves lower levels the freedom an interval allows), and
 one that could not be met keeps the violation it had. ``eps`` (REGULARISATION) only makes each
-level's solution unique; its effect on u is below 1e-8 for commands of order 1.
+level's solution unique: it acts only on the directions the level leaves free (curvature
+below WEAK_CURVATURE), so a level that fixes u is solved without bias.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from .task import Task
 Array = NDArray[np.float64]
 
 REGULARISATION = 1e-9
+WEAK_CURVATURE = 1e-6  # a level's curvature below this (weights scaled to 1) counts as free
 SOLVERS = ("daqp", "quadprog", "osqp", "proxqp", "clarabel")
 DEFAULT_SOLVER = "quadprog"
 FALLBACK_SOLVERS = ("daqp", "quadprog", "clarabel")
@@ -105,6 +107,13 @@ def _solve_robustly(P, q, G, h, lb, ub, solver: str, initvals) -> Array:
     raise SolverError("; ".join(errors))
 
 
+def _regularised(H: Array, eps: float) -> Array:
+    """H + eps on the directions H leaves (nearly) free only: a uniform eps I would bias a
+    level whose rows fix u, by eps / sigma_min^2 along a weak direction, for nothing."""
+    lam, V = np.linalg.eigh(H)
+    return (V * (lam + np.where(lam < WEAK_CURVATURE, eps, 0.0))) @ V.T
+
+
 def _level_problem(A, l_, h_, rho, fixed_G, fixed_h, lo, hi, regularisation):
     """The QP of one level over x = (u, w): w are the slacks of its interval rows; its equality
     rows enter the objective directly (their slack is a u - b), so the problem has no equality
@@ -118,7 +127,7 @@ def _level_problem(A, l_, h_, rho, fixed_G, fixed_h, lo, hi, regularisation):
     G = np.vstack([np.hstack([fixed_G, np.zeros((fixed_G.shape[0], k))]), Gc])
     h = np.concatenate([fixed_h, hc])
     P = np.zeros((n + k, n + k))
-    P[:n, :n] = regularisation * np.eye(n) + (Ae.T * re) @ Ae
+    P[:n, :n] = _regularised((Ae.T * re) @ Ae, regularisation)
     P[n:, n:] = np.diag(rho[~eq])
     q = np.concatenate([-(Ae.T * re) @ be, np.zeros(k)])
     lb = np.concatenate([lo, np.full(k, -np.inf)])

@@ -69,7 +69,7 @@ def _matrix(name: str, M: ArrayLike) -> Array:
     return A
 
 
-def _subsets(weights: Array) -> Iterator[tuple[float, Array]]:
+def subsets(weights: Array) -> Iterator[tuple[float, Array]]:
     """Yield (weight, chosen) over subsets of the indices of ``weights`` (activations in [0, 1]),
     with weight = prod_{chosen} w_i * prod_{not chosen} (1 - w_i), skipping weight-0 subsets.
 
@@ -130,7 +130,7 @@ def continuous_pinv(J: ArrayLike, h: ArrayLike) -> Array:
     if not np.all((h >= 0.0) & (h <= 1.0)):  # also rejects NaN
         raise ValueError("activations h must lie in [0, 1]")
     out = np.zeros((n, k))
-    for weight, rows in _subsets(h):
+    for weight, rows in subsets(h):
         if rows.size:
             # pinv(H_P J) is pinv(J[P]) spread into the columns P, zero elsewhere.
             out[:, rows] += weight * _pinv(J[rows])
@@ -227,7 +227,7 @@ def continuous_pinv_projected(J2: ArrayLike, P: ArrayLike) -> Array:
     p[p <= EIG_SNAP] = 0.0
     p[p >= 1.0 - EIG_SNAP] = 1.0
     out = np.zeros((n, J2.shape[0]))
-    for weight, cols in _subsets(p):
+    for weight, cols in subsets(p):
         if cols.size:
             U_S = U[:, cols]
             out += weight * (U_S @ _pinv(J2 @ U_S))

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..hqp import DEFAULT_SOLVER, HQPResult, solve_hqp
+from ..inverse import subsets
 from ..task import Task, equality, interval, track
 
 Array = NDArray[np.float64]
@@ -45,22 +46,31 @@ def qp_doorway(v_op: Array, omega_r: float, alpha: float, lo: Array, hi: Array, 
 
 def qp_projection(v_op: Array, J: Array, e: Array, h: Array, lam: float, lo: Array, hi: Array,
                   metric: Array | None = None, solver: str = DEFAULT_SOLVER, warm=()) -> HQPResult:
-    """(4.7) as two levels: the activated feature rows, then the user.
+    """(4.7) as two levels, the active feature rows J_P u = -lambda e_P above the user, blended
+    over the subsets P of rows with the weights of (4.4).
 
-    Row i asks J_i u = h_i (-lambda e_i) + (1 - h_i) J_i v_bar, with v_bar the user's command
-    clipped to level 0: at h_i = 1 it is the feature task of (4.6), at h_i = 0 it asks only for
-    what the user's (feasible) command already does, so the command moves continuously with the
-    activations, and with binary activations the two levels give exactly (4.7): the user's
-    command projected on the null space of the active rows, plus the task's correction. The user
-    level uses the same metric as the analytic blend (``metric``, diagonal).
+    For binary activations one subset has weight 1 and the result is that two-level QP: the
+    user's command projected on the null space of the active rows plus the task's correction,
+    exactly (4.7) when no bound is active. For fractional ones the commands of the subsets are
+    mixed as J^(+H) mixes their pseudo-inverses, which is (4.7) with the continuous inverse
+    again (the blend is linear in J^(+H)), and continuous in h; a strict hierarchy with the
+    fractional rows in it would instead jump as a row's activation leaves 0. Each subset's
+    command lies in level 0, so the mixture does too. The user level uses ``metric``.
     """
-    h = np.asarray(h, dtype=float)
-    v_bar = np.clip(v_op, lo, hi)
-    target = h * (-lam * np.asarray(e, dtype=float)) + (1.0 - h) * (J @ v_bar)
-    feature = equality("features", J, target).select(h > 0.0)
     user = track("user", v_op, None if metric is None else np.asarray(metric, dtype=float))
-    levels = [[feature]] if feature is not None else []
-    return solve_hqp(levels + [[user]], lo, hi, solver, warm=warm)
+    target = -lam * np.asarray(e, dtype=float)
+    u = np.zeros(np.size(v_op))
+    levels_out, spent, status, warm_out = None, 0.0, "optimal", ()
+    for weight, rows in subsets(np.asarray(h, dtype=float)):
+        feature = equality("features", J[rows], target[rows]) if rows.size else None
+        r = solve_hqp(([[feature]] if feature is not None else []) + [[user]], lo, hi, solver, warm=warm)
+        spent += r.solve_time
+        if not r.ok:
+            return r
+        u += weight * r.u
+        if levels_out is None or weight > 0.5:
+            levels_out, warm_out = r.levels, r.warm
+    return HQPResult(np.clip(u, lo, hi), levels_out or (), status, spent, warm_out)
 
 
 def qp_interval(v_op: Array, J: Array, s: Array, lower: Array, upper: Array, lam: float, lo: Array, hi: Array,
