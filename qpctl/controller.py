@@ -299,7 +299,8 @@ class SharedController:
         diag = {"h_xf": h[0], "h_theta_m": h[1], "visibility": seen}
         metric = np.array(a.metric)
         if c.mode == "qp_projection":
-            result = qp_projection(v_op, J, e, h, a.lam, *box, metric, c.solver, self._warm)
+            lim = self.robot.limits
+            result = qp_projection(v_op, J, e, h, a.lam, *box, metric, c.solver, self._warm, (lim.u_min, lim.u_max))
             diag["share"] = float(np.max(h))
         else:
             s = f.as_array()
@@ -311,7 +312,10 @@ class SharedController:
                                  metric, c.solver, self._warm)
             diag["share"] = 1.0
         u = self._qp(result, diag)
-        return u, (np.abs(u - v_op) > 1e-6).astype(float), np.zeros(2), diag
+        # a mixture of subset commands (qp_projection) is put into level 0 afterwards: report
+        # the mixture as the blend's output, so that the clamp shows as one
+        blend = u if result.unclipped is None else result.unclipped
+        return blend, (np.abs(u - v_op) > 1e-6).astype(float), np.zeros(2), diag
 
     def _doorway(self, obs: Observation, v_op: Array, box, faults: list[str]):
         """(3.30) alone (autonomous) or shared by (4.13) with alpha per doorpost, largest used."""

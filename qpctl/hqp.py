@@ -59,6 +59,7 @@ class HQPResult:
     status: str  # "optimal", or "failed: <why>" (u is then the box point nearest u_ref)
     solve_time: float  # seconds spent inside the solver calls
     warm: tuple[Array, ...] = ()  # each level's primal solution, to warm-start the next tick
+    unclipped: Array | None = None  # for a mixture of solutions: the mixture before level 0
 
     @property
     def ok(self) -> bool:

@@ -61,5 +61,40 @@ def run(
                            "reached_goal": m["reached_goal"], "out": str(out)}))
 
 
+@app.command()
+def compare(
+    scenario: Path = typer.Argument(DEFAULT_SCENARIO, help="scenario YAML"),
+    modes: str = typer.Option("none,analytic,qp_projection,qp_interval", help="comma-separated modes"),
+    trials: int = typer.Option(1, min=1, help="seeds 0..trials-1 per mode"),
+    out: Path = typer.Option(Path("out/compare"), help="output folder"),
+) -> None:
+    """Run SCENARIO in several modes and seeds; write OUT/compare.json and OUT/comparison.png."""
+    from .report import _atomic_write, plot_comparison
+    from .runner import prepare, simulate
+
+    names = [m.strip() for m in modes.split(",") if m.strip()]
+    try:
+        scn, base = load_scenario(scenario)
+        setups = {m: [prepare(scn, base, m, seed) for seed in range(trials)] for m in names}
+    except ConfigError as exc:
+        _fail(str(exc))
+    table, first = {}, {}
+    for m, runs in setups.items():
+        results = [simulate(s) for s in runs]
+        first[m] = results[0]
+        table[m] = [r.result["metrics"] for r in results]
+    try:
+        _atomic_write(out / "compare.json", lambda fh: json.dump(
+            {"scenario": scn.name, "modes": table}, fh, indent=2, allow_nan=False, default=float))
+        plot_comparison(first, out)
+    except OSError as exc:
+        _fail(f"cannot write results to {out}: {exc.strerror}")
+    for m, rows in table.items():
+        typer.echo(json.dumps({"mode": m, "collisions": sum(r["collisions"] for r in rows),
+                               "min_clearance": round(min(r["min_clearance"] for r in rows), 4),
+                               "clamped_ticks": sum(r["clamped_ticks"] for r in rows),
+                               "bound_violations": sum(r["bound_violations"] for r in rows)}))
+
+
 if __name__ == "__main__":
     app()

@@ -117,3 +117,43 @@ def plot(run: Run, out: Path) -> Path:
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
+
+
+def plot_comparison(runs: dict[str, Run], out: Path) -> Path:
+    """One scenario across modes: trajectories, assistance, v and omega against the user's, and
+    the acceleration each mode asks for before the rate clamp against the bound (where an
+    analytic blend needs clamping and a QP, which has the bound inside, does not)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    first = next(iter(runs.values()))
+    setup, dt = first.setup, first.setup.scenario.dt
+    du = setup.robot.limits.du_max
+    fig, ax = plt.subplots(5, 1, figsize=(9, 15), gridspec_kw={"height_ratios": [1.3, 1, 1, 1, 1.2]})
+    for s in setup.world.segments:
+        ax[0].plot([s[0], s[2]], [s[1], s[3]], "k-", lw=2)
+    for name, run in runs.items():
+        r = run.rows
+        ax[0].plot(r["x"], r["y"], lw=1.2, label=name)
+        ax[1].plot(r["t"], r["alpha_omega"], lw=1, label=f"{name} alpha_omega")
+        ax[2].plot(r["t"], r["v"], lw=1, label=f"{name} v")
+        ax[3].plot(r["t"], r["omega"], lw=1, label=f"{name} omega")
+        acc = np.abs(np.diff(r["omega_blend"], prepend=r["omega_blend"][0])) / dt
+        ax[4].plot(r["t"], acc, lw=1, label=f"{name} |d omega_blend/dt|")
+    ax[2].plot(first.rows["t"], first.rows["v_op_raw"], "k:", lw=1, label="user v")
+    ax[3].plot(first.rows["t"], first.rows["omega_op_raw"], "k:", lw=1, label="user omega")
+    ax[4].axhline(du[1], color="r", ls="--", lw=1, label="rate bound")
+    ax[0].set_aspect("equal")
+    ax[0].set_title(f"{first.result['scenario']}: modes compared (user {first.result['user']})")
+    for a, lab in zip(ax, ["y [m]", "alpha_omega", "v [m/s]", "omega [rad/s]", "rad/s^2"]):
+        a.set_ylabel(lab)
+        a.legend(fontsize=7, ncol=3)
+    ax[4].set_xlabel("t [s]")
+    fig.tight_layout()
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "comparison.png"
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path

@@ -45,7 +45,8 @@ def qp_doorway(v_op: Array, omega_r: float, alpha: float, lo: Array, hi: Array, 
 
 
 def qp_projection(v_op: Array, J: Array, e: Array, h: Array, lam: float, lo: Array, hi: Array,
-                  metric: Array | None = None, solver: str = DEFAULT_SOLVER, warm=()) -> HQPResult:
+                  metric: Array | None = None, solver: str = DEFAULT_SOLVER, warm=(),
+                  velocity_box: tuple[Array, Array] | None = None) -> HQPResult:
     """(4.7) as two levels, the active feature rows J_P u = -lambda e_P above the user, blended
     over the subsets P of rows with the weights of (4.4).
 
@@ -54,23 +55,29 @@ def qp_projection(v_op: Array, J: Array, e: Array, h: Array, lam: float, lo: Arr
     exactly (4.7) when no bound is active. For fractional ones the commands of the subsets are
     mixed as J^(+H) mixes their pseudo-inverses, which is (4.7) with the continuous inverse
     again (the blend is linear in J^(+H)), and continuous in h; a strict hierarchy with the
-    fractional rows in it would instead jump as a row's activation leaves 0. Each subset's
-    command lies in level 0, so the mixture does too. The user level uses ``metric``.
+    fractional rows in it would instead jump as a row's activation leaves 0. The user level
+    uses ``metric``.
+
+    ``velocity_box`` (the velocity bounds alone) is where the subsets are solved when given; the
+    mixture is then put into level 0 (lo, hi). Solving each subset in the rate box instead
+    clips each one differently, and the mixture of clipped commands is no longer (4.7): in
+    closed loop it settles into a limit cycle (seen in the assisted-corridor runs).
     """
     user = track("user", v_op, None if metric is None else np.asarray(metric, dtype=float))
     target = -lam * np.asarray(e, dtype=float)
     u = np.zeros(np.size(v_op))
     levels_out, spent, status, warm_out = None, 0.0, "optimal", ()
+    sub_lo, sub_hi = velocity_box if velocity_box is not None else (lo, hi)
     for weight, rows in subsets(np.asarray(h, dtype=float)):
         feature = equality("features", J[rows], target[rows]) if rows.size else None
-        r = solve_hqp(([[feature]] if feature is not None else []) + [[user]], lo, hi, solver, warm=warm)
+        r = solve_hqp(([[feature]] if feature is not None else []) + [[user]], sub_lo, sub_hi, solver, warm=warm)
         spent += r.solve_time
         if not r.ok:
             return r
         u += weight * r.u
         if levels_out is None or weight > 0.5:
             levels_out, warm_out = r.levels, r.warm
-    return HQPResult(np.clip(u, lo, hi), levels_out or (), status, spent, warm_out)
+    return HQPResult(np.clip(u, lo, hi), levels_out or (), status, spent, warm_out, unclipped=u)
 
 
 def qp_interval(v_op: Array, J: Array, s: Array, lower: Array, upper: Array, lam: float, lo: Array, hi: Array,
