@@ -17,12 +17,17 @@ below WEAK_CURVATURE), so a level that fixes u is solved without bias.
 
 from __future__ import annotations
 
+import os
+import sys
 import time
+import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 import qpsolvers
+from qpsolvers.warnings import SparseConversionWarning
 from numpy.typing import ArrayLike, NDArray
 
 from .task import Task
@@ -30,7 +35,7 @@ from .task import Task
 Array = NDArray[np.float64]
 
 REGULARISATION = 1e-9
-WEAK_CURVATURE = 1e-6  # a level's curvature below this (weights scaled to 1) counts as free
+WEAK_CURVATURE = 1e-10  # a level's curvature below this (weights scaled to 1) counts as free
 SOLVERS = ("daqp", "quadprog", "osqp", "proxqp", "clarabel")
 DEFAULT_SOLVER = "quadprog"
 FALLBACK_SOLVERS = ("daqp", "quadprog", "clarabel")
@@ -71,6 +76,9 @@ class SolverError(RuntimeError):
 
 
 def _rows(tasks: Sequence[Task]) -> tuple[Array, Array, Array, Array, tuple[str, ...]]:
+    if len(tasks) == 1:
+        t = tasks[0]
+        return t.A, t.lower, t.upper, t.weights, (t.name,)
     A = np.vstack([t.A for t in tasks])
     lo = np.concatenate([t.lower for t in tasks])
     hi = np.concatenate([t.upper for t in tasks])
@@ -84,35 +92,60 @@ def _two_sided(A: Array, lo: Array, hi: Array) -> tuple[Array, Array]:
     return np.vstack([A[up], -A[dn]]), np.concatenate([hi[up], -lo[dn]])
 
 
-def _solve(P, q, G, h, lb, ub, solver: str, initvals) -> Array:
-    problem = qpsolvers.Problem(P, q, G if G.size else None, h if h.size else None, lb=lb, ub=ub)
+@contextmanager
+def _quiet_stdout():
+    """OSQP 1.x prints a polishing note from C whatever its ``verbose``: hide fd 1 meanwhile."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _solve(P, q, G, h, solver: str, initvals) -> Array:
+    problem = qpsolvers.Problem(P, q, G, h)
     kwargs = dict(_SOLVER_OPTIONS.get(solver, {}))
     if initvals is not None and solver in ("osqp", "proxqp"):
         kwargs["initvals"] = initvals
-    sol = qpsolvers.solve_problem(problem, solver=solver, **kwargs)
+    if solver in ("quadprog", "daqp", "proxqp"):
+        sol = qpsolvers.solve_problem(problem, solver=solver, **kwargs)
+    else:
+        with warnings.catch_warnings(), _quiet_stdout():
+            # dense matrices are what these problems are; qpsolvers converts them for osqp and
+            # clarabel, and says so
+            warnings.simplefilter("ignore", SparseConversionWarning)
+            sol = qpsolvers.solve_problem(problem, solver=solver, **kwargs)
     if sol.x is None or not sol.found or not np.all(np.isfinite(sol.x)):
         raise SolverError(f"{solver} found no solution")
     return np.asarray(sol.x, dtype=float)
 
 
-def _solve_robustly(P, q, G, h, lb, ub, solver: str, initvals) -> Array:
+def _solve_robustly(P, q, G, h, solver: str, initvals) -> Array:
     """``solver`` first; an active-set solver can refuse a level whose feasible set is a sliver
     (a higher level held at a vertex of the box), so the other dense solver and then an
     interior-point one get a try before the level counts as failed."""
     errors = []
     for name in dict.fromkeys((solver,) + FALLBACK_SOLVERS):
         try:
-            return _solve(P, q, G, h, lb, ub, name, initvals if name == solver else None)
+            return _solve(P, q, G, h, name, initvals if name == solver else None)
         except Exception as exc:  # noqa: BLE001 - a solver's own exception is one more failure
             errors.append(f"{name}: {exc}")
     raise SolverError("; ".join(errors))
 
 
-def _regularised(H: Array, eps: float) -> Array:
+def _regularised(H: Array, eps: float) -> tuple[Array, bool]:
     """H + eps on the directions H leaves (nearly) free only: a uniform eps I would bias a
-    level whose rows fix u, by eps / sigma_min^2 along a weak direction, for nothing."""
+    level whose rows fix u, by eps / sigma_min^2 along a weak direction, for nothing. Also
+    says whether H leaves no direction free."""
+    if not np.any(H):
+        return eps * np.eye(H.shape[0]), False
     lam, V = np.linalg.eigh(H)
-    return (V * (lam + np.where(lam < WEAK_CURVATURE, eps, 0.0))) @ V.T
+    weak = lam < WEAK_CURVATURE
+    return (V * (lam + np.where(weak, eps, 0.0))) @ V.T, not weak.any()
 
 
 def _level_problem(A, l_, h_, rho, fixed_G, fixed_h, lo, hi, regularisation):
@@ -125,15 +158,19 @@ def _level_problem(A, l_, h_, rho, fixed_G, fixed_h, lo, hi, regularisation):
     Ai = A[~eq]
     k = Ai.shape[0]
     Gc, hc = _two_sided(np.hstack([Ai, -np.eye(k)]), l_[~eq], h_[~eq])
-    G = np.vstack([np.hstack([fixed_G, np.zeros((fixed_G.shape[0], k))]), Gc])
-    h = np.concatenate([fixed_h, hc])
+    # the box as rows (the slacks are unbounded): cheaper than qpsolvers' bound conversion
+    box = np.zeros((2 * n, n + k))
+    box[:n, :n] = np.eye(n)
+    box[n:, :n] = -np.eye(n)
+    G = np.vstack([np.hstack([fixed_G, np.zeros((fixed_G.shape[0], k))]), Gc, box])
+    h = np.concatenate([fixed_h, hc, hi, -lo])
     P = np.zeros((n + k, n + k))
-    P[:n, :n] = _regularised((Ae.T * re) @ Ae, regularisation)
+    P[:n, :n], full_rank = _regularised((Ae.T * re) @ Ae, regularisation)
     P[n:, n:] = np.diag(rho[~eq])
     q = np.concatenate([-(Ae.T * re) @ be, np.zeros(k)])
-    lb = np.concatenate([lo, np.full(k, -np.inf)])
-    ub = np.concatenate([hi, np.full(k, np.inf)])
-    return P, q, G, h, lb, ub
+    # equalities alone that fix every component: the levels below cannot move u (but within
+    # the hold tolerance), so they need not be solved
+    return P, q, G, h, full_rank and k == 0
 
 
 def solve_hqp(
@@ -155,54 +192,78 @@ def solve_hqp(
     if solver not in SOLVERS:
         raise ValueError(f"solver {solver!r} is not one of {', '.join(SOLVERS)}")
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    stacked = [_rows(t) for t in levels if len(t)]
+    if len(stacked) == 1 and (u_sep := _separable(stacked[0], lo, hi, regularisation)) is not None:
+        return HQPResult(u_sep, _at(stacked, u_sep), "optimal", 0.0)
     free = hi - lo > 1e-12
     pinned = np.where(free, 0.0, lo)
     n = int(free.sum())
-    fixed_G, fixed_h = np.zeros((0, n)), np.zeros(0)
-    results: list[LevelResult] = []
+    lo_f, hi_f = lo[free], hi[free]
+    held_G: list[Array] = []
+    held_h: list[Array] = []
     primal: list[Array] = []
     u = np.clip(np.zeros(lo.size), lo, hi)
     spent = 0.0
-    for p, tasks in enumerate(t for t in levels if len(t)):
-        A_full, l_full, h_full, rho_raw, names = _rows(tasks)
+    for p, (A_full, l_full, h_full, rho, _) in enumerate(stacked):
         shift = A_full @ pinned
         A, l_, h_ = A_full[:, free], l_full - shift, h_full - shift
         if n:
-            P, q, G, h, lb, ub = _level_problem(A, l_, h_, rho_raw / rho_raw.max(), fixed_G, fixed_h,
-                                                lo[free], hi[free], regularisation)
+            fixed_G = np.vstack(held_G) if held_G else np.zeros((0, n))
+            fixed_h = np.concatenate(held_h) if held_h else np.zeros(0)
+            P, q, G, h, determined = _level_problem(A, l_, h_, rho / rho.max(), fixed_G, fixed_h, lo_f, hi_f,
+                                                regularisation)
             init = warm[p] if p < len(warm) and warm[p].shape == q.shape else None
             t0 = time.perf_counter()
             try:
-                x = _solve_robustly(P, q, G, h, lb, ub, solver, init)
+                x = _solve_robustly(P, q, G, h, solver, init)
             except SolverError as exc:
-                return HQPResult(u, tuple(results), f"failed: level {p + 1}: {exc}", spent + time.perf_counter() - t0)
+                return HQPResult(u, _at(stacked[:p], u), f"failed: level {p + 1}: {exc}",
+                                 spent + time.perf_counter() - t0)
             spent += time.perf_counter() - t0
             u = pinned.copy()
-            u[free] = np.clip(x[:n], lo[free], hi[free])
+            u[free] = np.clip(x[:n], lo_f, hi_f)
             primal.append(x)
+            if determined:
+                break
+        if p == len(stacked) - 1:
+            break
         y = A_full @ u
         slack = y - np.clip(y, l_full, h_full)
         tol = SLACK_ABS_TOL + SLACK_REL_TOL * np.abs(slack)
-        # hold this level at its optimum: relax each bound by the slack it needed, no more
-        # (a row that does not touch the free components constrains nothing)
-        # (a row that does not touch the free components constrains nothing); rows are scaled to
+        # hold this level at its optimum: relax each bound by the slack it needed, no more. A
+        # row that does not touch the free components constrains nothing; rows are scaled to
         # unit norm, which keeps a tiny row from making the next problem badly conditioned
-        norm = np.linalg.norm(A, axis=1)
+        norm = np.sqrt(np.einsum("ij,ij->i", A, A))
         live = norm > 1e-12
         s_ = norm[live]
         Gf, hf = _two_sided(A[live] / s_[:, None], (l_ + np.minimum(slack, 0.0) - tol)[live] / s_,
                             (h_ + np.maximum(slack, 0.0) + tol)[live] / s_)
-        fixed_G, fixed_h = np.vstack([fixed_G, Gf]), np.concatenate([fixed_h, hf])
-        results.append(LevelResult(names, slack, float(np.sqrt(rho_raw @ slack**2))))
-    return HQPResult(u, _at(levels, u), "optimal", spent, tuple(primal))
+        held_G.append(Gf)
+        held_h.append(hf)
+    return HQPResult(u, _at(stacked, u), "optimal", spent, tuple(primal))
 
 
-def _at(levels: Sequence[Sequence[Task]], u: Array) -> tuple[LevelResult, ...]:
+def _separable(stacked, lo: Array, hi: Array, eps: float) -> Array | None:
+    """A single level of equalities on single components (tracking tasks such as (7.7)'s)
+    under the box splits per component: u_j = clip(sum rho b / (sum rho + eps), lo_j, hi_j) is
+    its exact solution, with no solver call. None when the level is not of that form."""
+    A, l_, h_, rho, _ = stacked
+    if np.any(l_ != h_) or np.any(np.count_nonzero(A, axis=1) != 1):
+        return None
+    col = np.argmax(A != 0, axis=1)
+    a = A[np.arange(len(col)), col]
+    rho = rho / rho.max()
+    num = np.bincount(col, rho * a * l_, minlength=lo.size)
+    den = np.bincount(col, rho * a * a, minlength=lo.size)
+    return np.clip(num / (den + eps), lo, hi)
+
+
+def _at(stacked, u: Array) -> tuple[LevelResult, ...]:
     """Every level's slacks and residual at the final command (a lower level may move a higher
     one within its tolerance)."""
     out = []
-    for tasks in (t for t in levels if len(t)):
-        _, _, _, rho, names = _rows(tasks)
-        slack = np.concatenate([t.violation(u) for t in tasks])
+    for A, l_, h_, rho, names in stacked:
+        y = A @ u
+        slack = y - np.clip(y, l_, h_)
         out.append(LevelResult(names, slack, float(np.sqrt(rho @ slack**2))))
     return tuple(out)

@@ -36,18 +36,19 @@ class Task:
     gain: float = 1.0
 
     def __post_init__(self) -> None:
-        A = np.atleast_2d(np.asarray(self.A, dtype=float))
+        A = np.array(self.A, dtype=float, ndmin=2)
         k = A.shape[0]
-        lo = np.broadcast_to(np.asarray(self.lower, dtype=float), (k,)).copy()
-        hi = np.broadcast_to(np.asarray(self.upper, dtype=float), (k,)).copy()
-        w = np.ones(k) if self.weights is None else np.broadcast_to(np.asarray(self.weights, dtype=float), (k,)).copy()
-        if not np.all(np.isfinite(A)):
+        lo = _row_vector(self.lower, k)
+        hi = _row_vector(self.upper, k)
+        w = np.ones(k) if self.weights is None else _row_vector(self.weights, k)
+        # one pass over each array: these are built every control tick
+        if not np.isfinite(A.sum()):
             raise ValueError(f"task {self.name}: A must be finite")
-        if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo > hi):
+        if not (lo <= hi).all():
             raise ValueError(f"task {self.name}: need lower <= upper, no NaN")
-        if np.any(np.isinf(lo) & np.isinf(hi)):
+        if (np.isinf(lo) & np.isinf(hi)).any():
             raise ValueError(f"task {self.name}: a row needs at least one finite bound")
-        if np.any(~np.isfinite(w)) or np.any(w <= 0):
+        if not (np.isfinite(w.sum()) and (w > 0).all()):
             raise ValueError(f"task {self.name}: weights must be positive and finite")
         object.__setattr__(self, "A", A)
         object.__setattr__(self, "lower", lo)
@@ -69,6 +70,11 @@ class Task:
         if not np.any(keep):
             return None
         return Task(self.name, self.A[keep], self.lower[keep], self.upper[keep], self.weights[keep], self.gain)
+
+
+def _row_vector(x: ArrayLike, k: int) -> Array:
+    v = np.array(x, dtype=float, ndmin=1)
+    return np.full(k, v[0]) if v.size == 1 and k != 1 else v.reshape(k)
 
 
 def equality(name: str, A: ArrayLike, b: ArrayLike, weights: ArrayLike | None = None, gain: float = 1.0) -> Task:

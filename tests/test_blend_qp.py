@@ -16,6 +16,7 @@ from qpctl.frames import Mount
 
 N = 2000
 WIDE = (np.array([-50.0, -50.0]), np.array([50.0, 50.0]))
+PHYSICAL = 5.0  # |u| beyond this would meet any wheelchair's velocity bounds (v <= 1 m/s)
 vel = st.floats(-1.0, 1.0, allow_nan=False)
 vec = st.tuples(vel, vel).map(np.array)
 unit = st.floats(0.0, 1.0)
@@ -49,8 +50,9 @@ def test_qp_projection_equals_4_7_with_the_continuous_inverse_too(f, v_op, h, la
     J = corridor_jacobian(f, MOUNT)
     e = np.array([f.x_f, f.theta_m - desired_theta_m(MOUNT)])
     analytic = projection_blend(v_op, J, e, h, lam, metric=metric).u
+    assume(np.linalg.svd(J, compute_uv=False)[-1] > 1e-4)  # away from the singular x_f = 0, theta_m = 0
     for hb in ([0, 0], [0, 1], [1, 0], [1, 1]):  # no bound active for any subset's command
-        assume(np.all(np.abs(projection_blend(v_op, J, e, np.array(hb, float), lam, metric=metric).u) < 40.0))
+        assume(np.all(np.abs(projection_blend(v_op, J, e, np.array(hb, float), lam, metric=metric).u) < PHYSICAL))
     assert np.max(np.abs(qp_projection(v_op, J, e, h, lam, *WIDE, metric=metric).u - analytic)) <= 1e-7
 
 
@@ -60,7 +62,7 @@ def test_qp_projection_equals_4_7_with_binary_activations(f, v_op, h, lam, metri
     J = corridor_jacobian(f, MOUNT)
     e = np.array([f.x_f, f.theta_m - desired_theta_m(MOUNT)])
     analytic = projection_blend(v_op, J, e, h, lam, metric=metric).u
-    assume(np.all(np.abs(analytic) < 40.0))  # no bound active
+    assume(np.all(np.abs(analytic) < PHYSICAL))  # no bound of a wheelchair would be active
     r = qp_projection(v_op, J, e, h, lam, *WIDE, metric=metric)
     assert r.ok
     assert np.max(np.abs(r.u - analytic)) <= 1e-7
@@ -160,3 +162,24 @@ def test_qp_forms_are_deterministic():
     J = corridor_jacobian(f, MOUNT)
     args = (np.array([0.4, -0.3]), J, np.array([0.5, 0.28]), np.array([0.4, 0.9]), 0.3, *WIDE)
     assert np.array_equal(qp_projection(*args).u, qp_projection(*args).u)
+
+
+@settings(deadline=None, max_examples=N)
+@given(f=features, v_op=vec, h=binary, lo=st.tuples(st.floats(-0.5, 0.0), st.floats(-0.5, 0.0)),
+       span=st.tuples(st.floats(0.01, 0.5), st.floats(0.01, 0.5)))
+def test_qp_projection_is_the_two_level_hierarchy_when_bounds_bind(f, v_op, h, lo, span):
+    """With a tight box the unconstrained shortcut does not apply: the result is the strict
+    hierarchy (features, then user) solved in level 0."""
+    from qpctl.hqp import solve_hqp
+    from qpctl.task import equality, track
+
+    lo = np.array(lo)
+    hi = lo + np.array(span)
+    J = corridor_jacobian(f, MOUNT)
+    e = np.array([f.x_f, f.theta_m - desired_theta_m(MOUNT)])
+    rows = h > 0
+    levels = ([[equality("features", J[rows], -0.3 * e[rows])]] if rows.any() else []) + [[track("user", v_op, METRIC)]]
+    ref = solve_hqp(levels, lo, hi)
+    r = qp_projection(v_op, J, e, h, 0.3, lo, hi, metric=METRIC)
+    assert np.all(r.u >= lo - 1e-9) and np.all(r.u <= hi + 1e-9)
+    assert r.u == pytest.approx(ref.u, abs=1e-7)

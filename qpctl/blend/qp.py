@@ -68,7 +68,12 @@ def qp_projection(v_op: Array, J: Array, e: Array, h: Array, lam: float, lo: Arr
     u = np.zeros(np.size(v_op))
     levels_out, spent, status, warm_out = None, 0.0, "optimal", ()
     sub_lo, sub_hi = velocity_box if velocity_box is not None else (lo, hi)
+    S = np.ones(np.size(v_op)) if metric is None else 1.0 / np.sqrt(np.asarray(metric, dtype=float))
     for weight, rows in subsets(np.asarray(h, dtype=float)):
+        free = _unconstrained(v_op, J[rows], target[rows], S)
+        if np.all(free >= sub_lo) and np.all(free <= sub_hi):
+            u += weight * free  # the bounds do not bind: this is the two-level optimum itself
+            continue
         feature = equality("features", J[rows], target[rows]) if rows.size else None
         r = solve_hqp(([[feature]] if feature is not None else []) + [[user]], sub_lo, sub_hi, solver, warm=warm)
         spent += r.solve_time
@@ -78,6 +83,15 @@ def qp_projection(v_op: Array, J: Array, e: Array, h: Array, lam: float, lo: Arr
         if levels_out is None or weight > 0.5:
             levels_out, warm_out = r.levels, r.warm
     return HQPResult(np.clip(u, lo, hi), levels_out or (), status, spent, warm_out, unclipped=u)
+
+
+def _unconstrained(v_op: Array, J: Array, b: Array, S: Array) -> Array:
+    """The two-level optimum without bounds: J u = b in least squares, then ||u - v_op||_M with
+    M = S^-2, i.e. v_op + S pinv(J S) (b - J v_op). When it lies in the box it is the QP's
+    solution (the bounds are inactive at it), so no solver call is needed."""
+    if J.shape[0] == 0:
+        return np.asarray(v_op, dtype=float)
+    return v_op + S * (np.linalg.pinv(J * S, rcond=1e-10) @ (b - J @ v_op))
 
 
 def qp_interval(v_op: Array, J: Array, s: Array, lower: Array, upper: Array, lam: float, lo: Array, hi: Array,

@@ -1,0 +1,113 @@
+"""Benchmark (not a test): the QP modes against the analytic blend on the same inputs, and a
+solver table. Prints one JSON object; every figure comes from this one run.
+
+- ``step``: median and p99 of SharedController.step for the analytic corridor assist (4.7) and
+  for qp_projection / qp_interval, replaying the observations of two real runs (a drifting and
+  a jerky user); ``ratio`` is QP over analytic (the issue's bound: at most 2.0).
+- ``solvers``: the hierarchies that qp_interval builds on the same runs, solved by each solver
+  of qpctl.hqp: median time and the largest violation of level 0 and of the held levels.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import warnings
+from dataclasses import replace
+
+import numpy as np
+
+from qpctl.blend.qp import qp_interval
+from qpctl.controller import SharedController
+from qpctl.features.corridor import corridor_jacobian
+from qpctl.hqp import SOLVERS, solve_hqp
+from qpctl.task import interval, track
+from sim.config import CONFIGS, load_scenario
+from sim.runner import observe, prepare, simulate
+
+REPEATS = 10
+
+
+def observations():
+    obs, setup = [], None
+    for name in ("assisted_corridor_drift", "assisted_corridor_jerky"):
+        scn, base = load_scenario(CONFIGS / "scenarios" / f"{name}.yaml")
+        setup = prepare(scn, base)
+        r = simulate(setup).rows
+        obs += [observe(setup, t, np.array([x, y, th]), np.array([v, w]))
+                for t, x, y, th, v, w in zip(r["t"], r["x"], r["y"], r["theta"], r["v_op_raw"], r["omega_op_raw"])]
+    return setup, obs
+
+
+def step_times(config, robot, obs) -> np.ndarray:
+    out = []
+    for _ in range(REPEATS):
+        ctrl = SharedController(config, robot)
+        for o in obs:
+            t0 = time.perf_counter_ns()
+            ctrl.step(o)
+            out.append(time.perf_counter_ns() - t0)
+    return np.array(out) / 1e3
+
+
+def stats(us: np.ndarray) -> dict:
+    return {"median_us": round(float(np.median(us)), 1), "p99_us": round(float(np.percentile(us, 99)), 1)}
+
+
+def hierarchies(setup, obs):
+    """The levels qp_interval solves at each tick of the runs (with a level-0 box around the
+    user's previous command)."""
+    cfg, a = setup.controller, setup.controller.corridor_assist
+    lim = setup.robot.limits
+    out, u_prev = [], np.zeros(2)
+    for o in obs:
+        f = o.corridor
+        if f is None or not f.valid:
+            continue
+        J = corridor_jacobian(f, cfg.corridor_mount)
+        s = f.as_array()
+        lower = np.minimum([a.x_f.lower_safe, a.theta_m.lower_safe], s)
+        upper = np.maximum([a.x_f.upper_safe, a.theta_m.upper_safe], s)
+        lo, hi = lim.level0_box(u_prev, cfg.dt)
+        levels = [[interval("features", J, a.lam * (lower - s), a.lam * (upper - s))],
+                  [track("user", o.v_op, np.array(a.metric))]]
+        out.append((levels, lo, hi))
+        u_prev = qp_interval(o.v_op, J, s, lower, upper, a.lam, lo, hi, np.array(a.metric)).u
+    return out
+
+
+def solver_table(problems) -> dict:
+    table = {}
+    for solver in SOLVERS:
+        times, worst_box, worst_level, failed = [], 0.0, 0.0, 0
+        for levels, lo, hi in problems:
+            t0 = time.perf_counter()
+            r = solve_hqp(levels, lo, hi, solver=solver)
+            times.append(time.perf_counter() - t0)
+            if not r.ok:
+                failed += 1
+                continue
+            worst_box = max(worst_box, float(np.max(np.maximum(lo - r.u, r.u - hi))))
+            ref = solve_hqp(levels[:1], lo, hi, solver="quadprog")
+            worst_level = max(worst_level, r.levels[0].residual - ref.levels[0].residual)
+        table[solver] = {"median_us": round(float(np.median(times)) * 1e6, 1),
+                         "max_box_violation": max(worst_box, 0.0), "max_level1_excess": worst_level, "failed": failed}
+    return table
+
+
+def main() -> None:
+    warnings.simplefilter("ignore")  # qpsolvers' sparse-conversion notes for osqp and clarabel
+    setup, obs = observations()
+    cfg = setup.controller
+    steps = {m: step_times(replace(cfg, mode=m), setup.robot, obs) for m in ("analytic", "qp_projection", "qp_interval")}
+    base = np.median(steps["analytic"])
+    print(json.dumps({
+        "benchmark": "qp_step",
+        "step": {m: stats(v) for m, v in steps.items()},
+        "ratio_median": {m: round(float(np.median(steps[m]) / base), 3) for m in ("qp_projection", "qp_interval")},
+        "solvers": solver_table(hierarchies(setup, obs)),
+    }))
+
+
+if __name__ == "__main__":
+    main()
