@@ -71,14 +71,15 @@ class Interval:
 class CorridorAssist:
     """Assisted corridor following (4.1): intervals of (4.3) for x_f and theta_m, gain lambda.
     ``plain_inverse`` replaces the continuous inverse (4.4) by pinv(H J) H of (4.1), for
-    comparison only."""
+    comparison only. The theta_m default is 4.1.5's own numbers with its lower labels put
+    right; ``sim.config`` derives the interval from the footprint instead (the default)."""
 
     x_f: Interval = Interval(-0.9, -0.3, 0.3, 0.9)
     theta_m: Interval = Interval(-0.8, -0.55, -0.2, 0.3)
     lam: float = 0.3
     theta_m_star: float = 0.0
     plain_inverse: bool = False
-    metric: tuple[float, float] = (1.0, 1.0)  # weights of (v, omega) in the inverses, see projection_blend
+    metric: tuple[float, float] = (10.0, 1.0)  # weights of (v, omega) in the inverses, see projection_blend
 
 
 @dataclass(frozen=True)

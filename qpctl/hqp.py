@@ -10,7 +10,9 @@ tasks; with one slack w_i per row it solves
 
 so a lower level can never make a higher one worse: a higher row that was met stays met (as an
 inequality, not an equality, which leaves lower levels the freedom an interval allows), and
-one that could not be met keeps the violation it had. ``eps`` (REGULARISATION) only makes each
+one that could not be met keeps the violation it had. The holds carry a tolerance for the
+solvers' accuracy; a level whose solution still raises a higher level's residual r by more
+than PRIORITY_ABS + PRIORITY_REL r is rejected and the cascade keeps the higher command. ``eps`` (REGULARISATION) only makes each
 level's solution unique: it acts only on the directions the level leaves free (curvature
 below WEAK_CURVATURE), so a level that fixes u is solved without bias.
 """
@@ -34,7 +36,7 @@ from .task import Task
 
 Array = NDArray[np.float64]
 
-REGULARISATION = 1e-9
+REGULARISATION = 1e-11
 WEAK_CURVATURE = 1e-10  # a level's curvature below this (weights scaled to 1) counts as free
 SOLVERS = ("daqp", "quadprog", "osqp", "proxqp", "clarabel")
 DEFAULT_SOLVER = "quadprog"
@@ -42,6 +44,9 @@ FALLBACK_SOLVERS = ("daqp", "quadprog", "clarabel")
 # how far a higher level's row may move beyond its optimal slack: the solvers' accuracy
 SLACK_ABS_TOL = 1e-10
 SLACK_REL_TOL = 1e-8
+# the guarantee: a lower level never raises a higher one's residual r by more than this
+PRIORITY_ABS = 5e-10
+PRIORITY_REL = 5e-8
 # tightened tolerances: OSQP at its defaults can call an infeasible point solved (osqp#273)
 _SOLVER_OPTIONS = {
     "osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polish=True, max_iter=20000, verbose=False),
@@ -201,6 +206,7 @@ def solve_hqp(
     lo_f, hi_f = lo[free], hi[free]
     held_G: list[Array] = []
     held_h: list[Array] = []
+    best: list[float] = []  # each solved level's own optimal residual
     primal: list[Array] = []
     u = np.clip(np.zeros(lo.size), lo, hi)
     spent = 0.0
@@ -220,15 +226,21 @@ def solve_hqp(
                 return HQPResult(u, _at(stacked[:p], u), f"failed: level {p + 1}: {exc}",
                                  spent + time.perf_counter() - t0)
             spent += time.perf_counter() - t0
-            u = pinned.copy()
-            u[free] = np.clip(x[:n], lo_f, hi_f)
+            cand = pinned.copy()
+            cand[free] = np.clip(x[:n], lo_f, hi_f)
+            if p and _worsens(stacked[:p], best[:p], cand):
+                # the solver's accuracy let this level push a higher one past its hold: keep
+                # the higher levels' command, so that priorities stay strict
+                break
+            u = cand
             primal.append(x)
             if determined:
                 break
-        if p == len(stacked) - 1:
-            break
         y = A_full @ u
         slack = y - np.clip(y, l_full, h_full)
+        best.append(float(np.sqrt(rho @ slack**2)))
+        if p == len(stacked) - 1:
+            break
         tol = SLACK_ABS_TOL + SLACK_REL_TOL * np.abs(slack)
         # hold this level at its optimum: relax each bound by the slack it needed, no more. A
         # row that does not touch the free components constrains nothing; rows are scaled to
@@ -241,6 +253,12 @@ def solve_hqp(
         held_G.append(Gf)
         held_h.append(hf)
     return HQPResult(u, _at(stacked, u), "optimal", spent, tuple(primal))
+
+
+def _worsens(stacked, best: list[float], u: Array) -> bool:
+    """Whether u leaves some higher level's residual above its optimum by more than the
+    guarantee (PRIORITY_ABS + PRIORITY_REL of it)."""
+    return any(r.residual > b + PRIORITY_ABS + PRIORITY_REL * b for r, b in zip(_at(stacked, u), best))
 
 
 def _separable(stacked, lo: Array, hi: Array, eps: float) -> Array | None:

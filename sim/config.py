@@ -183,7 +183,7 @@ class CorridorAssistSpec(Strict):
     margins_from_footprint: bool = True
     heading_allowance: float = Field(0.3, ge=0)
     plain_inverse: bool = False
-    metric: tuple[float, float] = (1.0, 1.0)
+    metric: tuple[float, float] = (10.0, 1.0)
     width: float | None = Field(None, gt=0)  # None: the scenario's corridor width
 
 
