@@ -18,40 +18,12 @@ from dataclasses import replace
 import numpy as np
 
 from qpctl.blend.qp import qp_interval
-from qpctl.controller import SharedController
 from qpctl.features.corridor import corridor_jacobian
 from qpctl.hqp import SOLVERS, solve_hqp
 from qpctl.task import interval, track
-from sim.config import CONFIGS, load_scenario
-from sim.runner import observe, prepare, simulate
+from replay import observations, stats, step_times
 
 REPEATS = 10
-
-
-def observations():
-    obs, setup = [], None
-    for name in ("assisted_corridor_drift", "assisted_corridor_jerky"):
-        scn, base = load_scenario(CONFIGS / "scenarios" / f"{name}.yaml")
-        setup = prepare(scn, base)
-        r = simulate(setup).rows
-        obs += [observe(setup, t, np.array([x, y, th]), np.array([v, w]))
-                for t, x, y, th, v, w in zip(r["t"], r["x"], r["y"], r["theta"], r["v_op_raw"], r["omega_op_raw"])]
-    return setup, obs
-
-
-def step_times(config, robot, obs) -> np.ndarray:
-    out = []
-    for _ in range(REPEATS):
-        ctrl = SharedController(config, robot)
-        for o in obs:
-            t0 = time.perf_counter_ns()
-            ctrl.step(o)
-            out.append(time.perf_counter_ns() - t0)
-    return np.array(out) / 1e3
-
-
-def stats(us: np.ndarray) -> dict:
-    return {"median_us": round(float(np.median(us)), 1), "p99_us": round(float(np.percentile(us, 99)), 1)}
 
 
 def hierarchies(setup, obs):
@@ -97,9 +69,10 @@ def solver_table(problems) -> dict:
 
 def main() -> None:
     warnings.simplefilter("ignore")  # qpsolvers' sparse-conversion notes for osqp and clarabel
-    setup, obs = observations()
+    setup, obs = observations("assisted_corridor_drift", "assisted_corridor_jerky")
     cfg = setup.controller
-    steps = {m: step_times(replace(cfg, mode=m), setup.robot, obs) for m in ("analytic", "qp_projection", "qp_interval")}
+    steps = {m: step_times(replace(cfg, mode=m), setup.robot, obs, REPEATS)
+             for m in ("analytic", "qp_projection", "qp_interval")}
     base = np.median(steps["analytic"])
     print(json.dumps({
         "benchmark": "qp_step",
