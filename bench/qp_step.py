@@ -4,6 +4,8 @@ solver table. Prints one JSON object; every figure comes from this one run.
 - ``step``: median and p99 of SharedController.step for the analytic corridor assist (4.7) and
   for qp_projection / qp_interval, replaying the observations of two real runs (a drifting and
   a jerky user); ``ratio`` is QP over analytic (the issue's bound: at most 2.0).
+- ``qp_mode_vs_bare_solves``: the qp mode (8 wall rows above the task and the user) against
+  the time its solver calls take through qpsolvers (the floor of any QP step).
 - ``solvers``: the hierarchies that qp_interval builds on the same runs, solved by each solver
   of qpctl.hqp: median time and the largest violation of level 0 and of the held levels.
 """
@@ -21,6 +23,7 @@ from qpctl.blend.qp import qp_interval
 from qpctl.features.corridor import corridor_jacobian
 from qpctl.hqp import SOLVERS, solve_hqp
 from qpctl.task import interval, track
+from qpctl.controller import SharedController
 from replay import observations, stats, step_times
 
 REPEATS = 10
@@ -67,6 +70,22 @@ def solver_table(problems) -> dict:
     return table
 
 
+def guideline_overhead(config, robot, obs) -> dict:
+    """The qp mode (8 wall rows, the task, the user) against the solver calls it makes: the
+    time inside qpsolvers per step (one call per level) and the whole step."""
+    step, bare = [], []
+    for _ in range(REPEATS):
+        ctrl = SharedController(config, robot)
+        for o in obs:
+            t0 = time.perf_counter_ns()
+            cmd = ctrl.step(o)
+            step.append((time.perf_counter_ns() - t0) / 1e3)
+            bare.append(cmd.diagnostics.get("solve_us", np.nan))
+    step, bare = np.array(step), np.array(bare)
+    return {"step": stats(step), "bare_solves": stats(bare[np.isfinite(bare)]),
+            "ratio_median": round(float(np.median(step) / np.nanmedian(bare)), 3)}
+
+
 def main() -> None:
     warnings.simplefilter("ignore")  # qpsolvers' sparse-conversion notes for osqp and clarabel
     setup, obs = observations("assisted_corridor_drift", "assisted_corridor_jerky")
@@ -78,6 +97,7 @@ def main() -> None:
         "benchmark": "qp_step",
         "step": {m: stats(v) for m, v in steps.items()},
         "ratio_median": {m: round(float(np.median(steps[m]) / base), 3) for m in ("qp_projection", "qp_interval")},
+        "qp_mode_vs_bare_solves": guideline_overhead(replace(cfg, mode="qp"), setup.robot, obs),
         "solvers": solver_table(hierarchies(setup, obs)),
     }))
 

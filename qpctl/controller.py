@@ -26,9 +26,11 @@ from .blend.analytic import (
 from .features.corridor import CorridorFeatures, corridor_jacobian
 from .features.doorpost import DoorpostFeature
 from .frames import Mount
-from .blend.qp import qp_doorway, qp_interval, qp_linear, qp_projection
+from .blend.qp import weighted_track, qp_doorway, qp_interval, qp_linear, qp_projection
+from .clearance import wall_clearance
 from .haptics import ForceParams, force_feedback
-from .hqp import DEFAULT_SOLVER, SOLVERS, HQPResult
+from .hqp import DEFAULT_SOLVER, SOLVERS, HQPResult, solve_hqp
+from .task import barrier_constraint, interval, track
 from .laws import (
     CorridorLawGains,
     DoorwayLawParams,
@@ -44,7 +46,7 @@ Array = NDArray[np.float64]
 X_F_AT_INFINITY = 1e3
 
 TASK_MODES = {
-    "corridor_following": ("none", "autonomous", "analytic", "qp_projection", "qp_interval"),
+    "corridor_following": ("none", "autonomous", "analytic", "qp", "qp_projection", "qp_interval"),
     "doorway_passing": ("none", "autonomous", "analytic", "qp_doorway"),
     "navigation": ("none", "autonomous", "analytic", "analytic_uniform", "qp_linear"),
 }
@@ -80,6 +82,7 @@ class CorridorAssist:
     theta_m_star: float = 0.0
     plain_inverse: bool = False
     metric: tuple[float, float] = (10.0, 1.0)  # weights of (v, omega) in the inverses, see projection_blend
+    width: float = 1.8  # corridor width the controller assumes (estimated at the start, 4.1.5)
 
 
 @dataclass(frozen=True)
@@ -101,6 +104,9 @@ class ControllerConfig:
     fov_fade: float = 0.15  # a doorpost's weight fades over this angle before the image edge [rad]
     force: ForceParams = ForceParams()
     solver: str = DEFAULT_SOLVER  # QP modes: any name of qpctl.hqp.SOLVERS
+    wall_safe: float = 0.05  # qp mode: footprint clearance the wall barrier keeps [m]
+    wall_gamma: float = 2.0  # qp mode: barrier rate d_dot >= -gamma (d - d_safe) [1/s]
+    wall_danger: tuple[float, float] = (0.05, 0.3)  # qp mode: d_A_min, d_A_max of (7.8) for walls [m]
     danger_min: float = 0.5  # d_A_min of (7.8), 7.3.1
     danger_max: float = 3.0  # d_A_max of (7.8), 7.3.1
 
@@ -288,17 +294,20 @@ class SharedController:
         J = corridor_jacobian(f, c.corridor_mount)
         e = np.array([f.x_f, f.theta_m - a.theta_m_star])
         h = seen * np.array([a.x_f.activation(f.x_f), a.theta_m.activation(f.theta_m)])
-        if c.mode in ("qp_projection", "qp_interval"):
-            return self._corridor_qp(f, J, e, h, seen, v_op, box)
+        if c.mode in ("qp", "qp_projection", "qp_interval"):
+            return self._corridor_qp(f, J, e, h, seen, v_op, box, obs.confidence)
         blend = projection_blend(v_op, J, e, h, a.lam, obs.v_f, plain=a.plain_inverse, metric=np.array(a.metric))
         diag = {"h_xf": h[0], "h_theta_m": h[1], "v_r": blend.v_r[0], "omega_r": blend.v_r[1],
                 "visibility": seen, "share": float(np.linalg.norm(blend.JpJ, 2))}
         return blend.u, np.clip(np.diag(blend.JpJ), 0.0, 1.0), np.zeros(2), diag
 
-    def _corridor_qp(self, f: CorridorFeatures, J: Array, e: Array, h: Array, seen: float, v_op: Array, box):
+    def _corridor_qp(self, f: CorridorFeatures, J: Array, e: Array, h: Array, seen: float, v_op: Array, box,
+                     confidence: float):
         c, a = self.config, self.config.corridor_assist
         diag = {"h_xf": h[0], "h_theta_m": h[1], "visibility": seen}
         metric = np.array(a.metric)
+        if c.mode == "qp":
+            return self._corridor_guideline(f, J, seen, v_op, box, confidence, diag)
         if c.mode == "qp_projection":
             lim = self.robot.limits
             result = qp_projection(v_op, J, e, h, a.lam, *box, metric, c.solver, self._warm, (lim.u_min, lim.u_max))
@@ -317,6 +326,27 @@ class SharedController:
         # the mixture as the blend's output, so that the clamp shows as one
         blend = u if result.unclipped is None else result.unclipped
         return blend, (np.abs(u - v_op) > 1e-6).astype(float), np.zeros(2), diag
+
+    def _corridor_guideline(self, f, J, seen, v_op, box, confidence, diag):
+        """The chapter 8 order as levels: (0) the robot's limits; (1) the walls, a barrier on
+        each footprint corner's clearance reconstructed from the features; (2) the task, the
+        features kept inside their hard limits and the corrected corridor law's omega tracked
+        with the weight A P_g of (7.8)-(7.9) from the smallest clearance; (3) the user."""
+        c, a = self.config, self.config.corridor_assist
+        wc = wall_clearance(f, c.corridor_mount, self.robot.footprint, a.width)
+        walls = barrier_constraint("walls", wc.d, seen * wc.grad, c.wall_safe, c.wall_gamma)
+        s = f.as_array()
+        far = (1.0 - seen) * 1e3  # a feature that is not seen fades out: its interval widens
+        lower = np.minimum([a.x_f.lower, a.theta_m.lower], s) - far
+        upper = np.maximum([a.x_f.upper, a.theta_m.upper], s) + far
+        keep = interval("features", J, a.lam * (lower - s), a.lam * (upper - s))
+        omega = corridor_following(f, c.corridor_mount, float(v_op[0]), a.theta_m_star, c.corridor_law)
+        A = danger_assistance(wc.smallest, *c.wall_danger, confidence=confidence) * seen
+        task = [keep] + [t for t in [weighted_track("robot", np.array([v_op[0], omega]), A)] if t is not None]
+        user = track("user", v_op, np.array(a.metric))
+        u = self._qp(solve_hqp([[walls], task, [user]], *box, c.solver, warm=self._warm), diag)
+        diag.update({"clearance_model": wc.smallest, "alpha_v": A[0], "alpha_omega": A[1], "share": float(A[1])})
+        return u, A, np.zeros(2), diag
 
     def _doorway(self, obs: Observation, v_op: Array, box, faults: list[str]):
         """(3.30) alone (autonomous) or shared by (4.13) with alpha per doorpost, largest used."""

@@ -201,6 +201,9 @@ class ControllerSpec(Strict):
     doorpost_clearance: float = Field(0.1, ge=0)
     force: dict[str, Any] = {}
     solver: str = "quadprog"
+    wall_safe: float = Field(0.05, ge=0)
+    wall_gamma: float = Field(2.0, gt=0)
+    wall_danger: tuple[float, float] = (0.05, 0.3)
     danger: tuple[float, float] = (0.5, 3.0)
 
 
@@ -343,6 +346,7 @@ def load_controller(scn: Scenario, base: Path, robot: Unicycle, models: dict[str
         lam=a.lam,
         theta_m_star=tm_star,
         plain_inverse=a.plain_inverse,
+        width=width,
         metric=tuple(a.metric),
     )
     return _build(
@@ -369,6 +373,9 @@ def load_controller(scn: Scenario, base: Path, robot: Unicycle, models: dict[str
             fov_fade=spec.fov_fade,
             force=_build(ForceParams, spec.force, "controller.force"),
             solver=spec.solver,
+            wall_safe=spec.wall_safe,
+            wall_gamma=spec.wall_gamma,
+            wall_danger=spec.wall_danger,
             danger_min=spec.danger[0],
             danger_max=spec.danger[1],
         ),

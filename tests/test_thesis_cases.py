@@ -15,8 +15,8 @@ from qpctl.features.corridor import desired_theta_m
 from qpctl.haptics import force_feedback_printed
 from qpctl.inverse import continuous_pinv
 from qpctl.features.corridor import CorridorFeatures, corridor_jacobian
-from sim.config import CONFIGS
-from sim.runner import run_variant
+from sim.config import CONFIGS, load_scenario
+from sim.runner import prepare, run_variant, simulate
 from sim.sensors import corridor_features
 
 SCENARIOS = CONFIGS / "scenarios"
@@ -310,3 +310,20 @@ def test_plain_pseudo_inverse_jumps_where_the_continuous_one_does_not():
         rows = r.rows
         big.append(np.max(np.abs(np.diff(rows["omega_blend"] - rows["omega_op"]))))
     assert big[0] <= 0.15 and big[1] > 0.5
+
+
+@pytest.mark.parametrize("mode", ["qp", "qp_projection", "qp_interval"])
+@pytest.mark.parametrize("user, seed", [USERS[0], USERS[1], USERS[4], HARD_DRIFT])
+def test_qp_modes_assist_the_corridor_users_without_faults(mode, user, seed):
+    """The QP forms on the same runs: no contact, level 0 always, the features inside their hard
+    limits, the chair keeps going, and no tick needed the safe fallback."""
+    scn, base = load_scenario(SCENARIOS / "assisted_corridor_drift.yaml")
+    setup = prepare(scn.model_copy(update={"mode": mode, "seed": seed, "user": scn.user.model_copy(update=user)}), base)
+    r = simulate(setup)
+    rows, m = r.rows, r.result["metrics"]
+    a = setup.controller.corridor_assist
+    assert r.result["faults"] == {}
+    assert m["collisions"] == 0 and m["min_clearance"] > 0.1 and m["bound_violations"] == 0
+    assert np.all((rows["x_f"] > a.x_f.lower) & (rows["x_f"] < a.x_f.upper))
+    assert np.all((rows["theta_m"] > a.theta_m.lower) & (rows["theta_m"] < a.theta_m.upper))
+    assert rows["x"][-1] - rows["x"][0] > 12.0

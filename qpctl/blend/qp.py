@@ -20,7 +20,7 @@ Array = NDArray[np.float64]
 _ZERO_WEIGHT = 1e-12
 
 
-def _weighted_track(name: str, target: Array, weights: Array) -> Task | None:
+def weighted_track(name: str, target: Array, weights: Array) -> Task | None:
     keep = np.asarray(weights) > _ZERO_WEIGHT
     return track(name, target, np.where(keep, weights, 1.0)).select(keep)
 
@@ -30,7 +30,7 @@ def qp_linear(v_op: Array, v_r: Array, A: Array, lo: Array, hi: Array, solver: s
     """(7.7) as one level: min ||u - v_op||^2_(I - A) + ||u - v_r||^2_A under level 0, whose
     unconstrained optimum is exactly (I - A) v_op + A v_r."""
     A = np.clip(np.asarray(A, dtype=float), 0.0, 1.0)
-    tasks = [t for t in (_weighted_track("user", v_op, 1.0 - A), _weighted_track("robot", v_r, A)) if t is not None]
+    tasks = [t for t in (weighted_track("user", v_op, 1.0 - A), weighted_track("robot", v_r, A)) if t is not None]
     if not tasks:  # cannot happen for A in [0, 1]: one of the two weights is at least 1/2
         tasks = [track("user", v_op)]
     return solve_hqp([tasks], lo, hi, solver, warm=warm)
