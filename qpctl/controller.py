@@ -79,7 +79,6 @@ class CorridorAssist:
     x_f: Interval = Interval(-0.9, -0.3, 0.3, 0.9)
     theta_m: Interval = Interval(-0.8, -0.55, -0.2, 0.3)
     lam: float = 0.3
-    theta_m_star: float = 0.0
     plain_inverse: bool = False
     metric: tuple[float, float] = (10.0, 1.0)  # weights of (v, omega) in the inverses, see projection_blend
     width: float = 1.8  # corridor width the controller assumes (estimated at the start, 4.1.5)
@@ -120,6 +119,13 @@ class ControllerConfig:
             raise ValueError("dt, joystick_timeout and fade_time must be positive")
         if self.solver not in SOLVERS:
             raise ValueError(f"solver: {self.solver!r} is not one of {', '.join(SOLVERS)}")
+        for name, (lo, hi) in (("danger", (self.danger_min, self.danger_max)), ("wall_danger", self.wall_danger)):
+            if not 0 <= lo < hi:
+                raise ValueError(f"{name}: need 0 <= d_A_min < d_A_max, got {lo}, {hi}")
+        if self.fov_fade <= 0 or self.wall_gamma <= 0 or self.wall_safe < 0:
+            raise ValueError("fov_fade and wall_gamma must be positive, wall_safe non-negative")
+        if min(self.corridor_assist.metric) <= 0 or self.corridor_assist.lam <= 0:
+            raise ValueError("corridor_assist: metric weights and lam must be positive")
 
 
 @dataclass(frozen=True)
@@ -195,17 +201,17 @@ class SharedController:
             v_op = self._limit_user(np.asarray(obs.v_op, dtype=float), dt)
             box = limits.level0_box(self.u_prev, dt)
             u_blend, assist, force, diag = self._blend(obs, v_op, dt, box, faults)
-            if not _finite(u_blend, assist, force):
+            u = limits.clamp(u_blend, self.u_prev, dt)
+            if "share" in diag:
+                # the force points along the correction actually applied, after the clamp
+                force = force_feedback(u, v_op, diag["share"], self.config.force)
+            if not _finite(u_blend, u, assist, force):
                 return self._safe(dt, "non_finite_output", faults)
         except _Unsafe as exc:
             return self._safe(dt, str(exc), faults)
         except Exception as exc:  # the loop must never raise: record and stop safely
             return self._safe(dt, f"internal_error:{type(exc).__name__}", faults)
-        u = limits.clamp(u_blend, self.u_prev, dt)
         clamped = bool(np.any(np.abs(u - u_blend) > 1e-12))
-        if "share" in diag:
-            # the force points along the correction actually applied, after the clamp
-            force = force_feedback(u, v_op, diag["share"], self.config.force)
         self.u_prev = u
         return Command(u, assist, force, u_blend, v_op, clamped, diag, tuple(faults))
 
@@ -239,6 +245,9 @@ class SharedController:
     def _safe(self, dt: float, fault: str, faults: list[str] | None = None) -> Command:
         u = self.robot.limits.decelerate(self.u_prev, dt)
         self.u_prev = u
+        # the user's limited command restarts from what the chair does: otherwise, once inputs
+        # are trusted again, it would ramp back from its old value even if the user asks for 0
+        self._v_op_prev = u.copy()
         zero = np.zeros(self.robot.m)
         return Command(u, zero, zero, u, zero, False, {}, tuple((faults or []) + [fault]))
 
@@ -292,7 +301,7 @@ class SharedController:
             return u, np.array([0.0, 1.0]) * seen, np.zeros(2), {"omega_r": w, "visibility": seen}
         a = c.corridor_assist
         J = corridor_jacobian(f, c.corridor_mount)
-        e = np.array([f.x_f, f.theta_m - a.theta_m_star])
+        e = np.array([f.x_f, f.theta_m - self.theta_m_star])
         h = seen * np.array([a.x_f.activation(f.x_f), a.theta_m.activation(f.theta_m)])
         if c.mode in ("qp", "qp_projection", "qp_interval"):
             return self._corridor_qp(f, J, e, h, seen, v_op, box, obs.confidence)
@@ -340,7 +349,7 @@ class SharedController:
         lower = np.minimum([a.x_f.lower, a.theta_m.lower], s) - far
         upper = np.maximum([a.x_f.upper, a.theta_m.upper], s) + far
         keep = interval("features", J, a.lam * (lower - s), a.lam * (upper - s))
-        omega = corridor_following(f, c.corridor_mount, float(v_op[0]), a.theta_m_star, c.corridor_law)
+        omega = corridor_following(f, c.corridor_mount, float(v_op[0]), self.theta_m_star, c.corridor_law)
         A = danger_assistance(wc.smallest, *c.wall_danger, confidence=confidence) * seen
         task = [keep] + [t for t in [weighted_track("robot", np.array([v_op[0], omega]), A)] if t is not None]
         user = track("user", v_op, np.array(a.metric))
@@ -396,7 +405,8 @@ class SharedController:
     def _navigation(self, obs: Observation, v_op: Array, box, faults: list[str]):
         """(7.7) with A from the distance to danger (7.8)-(7.9), scaled by P_g (7.2.3)."""
         c = self.config
-        if obs.v_r is None or obs.danger_distance is None or not _finite(obs.danger_distance):
+        d = obs.danger_distance  # +inf: nothing dangerous in range
+        if obs.v_r is None or d is None or np.isnan(d) or d == -np.inf:
             faults.append("no_robot_command")
             return v_op, np.zeros(2), np.zeros(2), {}
         v_r = np.asarray(obs.v_r, dtype=float)

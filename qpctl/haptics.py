@@ -38,6 +38,12 @@ class ForceParams:
     u_scale: tuple[float, float] = (1.0, 1.0)
     stick_stiffness: float = 25.0  # N per unit deflection that hand and stick resist with
 
+    def __post_init__(self) -> None:
+        if len(self.u_scale) != 2 or min(self.u_scale) <= 0:
+            raise ValueError("force.u_scale: two positive numbers (v, omega at full deflection)")
+        if min(self.alpha_F, self.f_max, self.cap, self.stick_stiffness) < 0:
+            raise ValueError("force: alpha_F, f_max, cap and stick_stiffness must not be negative")
+
 
 def force_feedback(u: Array, v_op: Array, share: float, params: ForceParams) -> Array:
     """Corrected (4.8): the size is alpha_F f_max times the share of control the task takes

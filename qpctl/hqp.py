@@ -66,7 +66,7 @@ class LevelResult:
 class HQPResult:
     u: Array
     levels: tuple[LevelResult, ...]
-    status: str  # "optimal", or "failed: <why>" (u is then the box point nearest u_ref)
+    status: str  # "optimal", or "failed: <why>" (u is then the last good level's, or the box point nearest 0)
     solve_time: float  # seconds spent inside the solver calls
     warm: tuple[Array, ...] = ()  # each level's primal solution, to warm-start the next tick
     unclipped: Array | None = None  # for a mixture of solutions: the mixture before level 0

@@ -49,6 +49,10 @@ class CorridorLawGains:
     k_theta: float = 1.5
     x_f_max: float = 0.5
 
+    def __post_init__(self) -> None:
+        if min(self.lam, self.k_theta, self.x_f_max) <= 0:
+            raise ValueError("corridor_law: lam, k_theta and x_f_max must be positive")
+
 
 def desired_vanishing_point(theta_m: float, theta_m_star: float, gains: CorridorLawGains) -> tuple[float, float]:
     """x_f*(theta_m) = s tanh(k (theta_m - theta_m*) / s) and its derivative d x_f*/d theta_m.
@@ -97,6 +101,10 @@ class DoorwayLawParams:
     switch_offset: float = 0.01
     min_radius: float = 0.0
     switch_band: float = 0.1
+
+    def __post_init__(self) -> None:
+        if min(self.m, self.k, self.switch_band) <= 0 or min(self.switch_offset, self.min_radius) < 0:
+            raise ValueError("doorway_law: m, k and switch_band must be positive, switch_offset and min_radius >= 0")
 
 
 def doorway_coefficients(phi: float, r: float, phi_star: float, theta: float, l: float, w: float, circular: bool):

@@ -12,7 +12,7 @@ from typing import Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, ValidationError, field_validator, model_validator
 
 from qpctl.blend.analytic import DoorwayAssistParams
 from qpctl.controller import TASK_MODES, ControllerConfig, CorridorAssist, Interval
@@ -129,11 +129,28 @@ class RobotSpec(Strict):
         return v
 
 
+USER_PARAMS = {
+    "ideal": {"speed", "lookahead"},
+    "drift": {"speed", "lookahead", "omega"},
+    "jerky": {"speed", "lookahead", "amp", "rate"},
+    "weak_right": {"speed", "lookahead", "omega_th"},
+    "constant": {"v", "omega"},
+}
+
+
 class UserSpec(Strict):
     model: Literal["ideal", "drift", "jerky", "weak_right", "constant"] = "ideal"
     params: dict[str, float] = {}
     haptic: Literal["none", "active", "passive"] = "none"  # a spring joystick with force feedback (4.8)-(4.10)
     goal: tuple[float, float] | None = None
+
+    @model_validator(mode="after")
+    def _known_params(self) -> "UserSpec":
+        unknown = set(self.params) - USER_PARAMS[self.model]
+        if unknown:
+            raise ValueError(f"unknown parameter {sorted(unknown)[0]!r} of user {self.model} "
+                             f"(known: {', '.join(sorted(USER_PARAMS[self.model]))})")
+        return self
 
 
 class Scenario(Strict):
@@ -183,7 +200,7 @@ class CorridorAssistSpec(Strict):
     margins_from_footprint: bool = True
     heading_allowance: float = Field(0.3, ge=0)
     plain_inverse: bool = False
-    metric: tuple[float, float] = (10.0, 1.0)
+    metric: tuple[PositiveFloat, PositiveFloat] = (10.0, 1.0)
     width: float | None = Field(None, gt=0)  # None: the scenario's corridor width
 
 
@@ -197,7 +214,7 @@ class ControllerSpec(Strict):
     doorway_law: dict[str, float] = {}
     corridor_assist: CorridorAssistSpec = CorridorAssistSpec()
     doorway_assist: dict[str, float] = {}
-    fov_fade: float = Field(0.15, ge=0)
+    fov_fade: float = Field(0.15, gt=0)
     doorpost_clearance: float = Field(0.1, ge=0)
     force: dict[str, Any] = {}
     solver: str = "quadprog"
@@ -335,8 +352,8 @@ def load_controller(scn: Scenario, base: Path, robot: Unicycle, models: dict[str
         if a.theta_m is not None
         else theta_m_interval(a, width, models["corridor"], robot)
     )
-    door = next((d for d in scn.world.corridor.doors), None)
-    door_mount = models["door_left" if door is not None and door.side == "left" else "door_right"]
+    # the door camera is chosen by sim.runner.prepare, from the side of the task's door
+    door_mount = models["door_right"]
     from qpctl.features.corridor import desired_theta_m
 
     tm_star = spec.theta_m_star if spec.theta_m_star is not None else desired_theta_m(models["corridor"])
@@ -344,7 +361,6 @@ def load_controller(scn: Scenario, base: Path, robot: Unicycle, models: dict[str
         x_f=Interval(**a.x_f.model_dump()),
         theta_m=tm,
         lam=a.lam,
-        theta_m_star=tm_star,
         plain_inverse=a.plain_inverse,
         width=width,
         metric=tuple(a.metric),

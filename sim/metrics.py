@@ -42,7 +42,8 @@ def summarise(setup: "Setup", rows: dict[str, np.ndarray], goal: np.ndarray, doo
     passed = door_passed
     exertion = user_exertion(scn.user.model, scn.user.params, rows, dt)
     faults = Counter(f for row in rows["faults"] for f in str(row).split(";") if f)
-    solve = rows["solve_us"]
+    step = rows["step_us"]
+    qp = rows["qp_us"][np.isfinite(rows["qp_us"])]
     metrics = {
         "collisions": contact_events(rows["clearance"]),
         "social_encroachments": 0,
@@ -53,7 +54,11 @@ def summarise(setup: "Setup", rows: dict[str, np.ndarray], goal: np.ndarray, doo
         "min_distance_people": None,
         "bound_violations": int(np.sum(rows["bound_violation"])),
         "clamped_ticks": int(np.sum(rows["clamped"])),
-        "solve_time_us": {"median": float(np.median(solve)), "p99": float(np.percentile(solve, 99))},
+        # the whole SharedController.step (for an analytic mode, its blend), and for a QP mode
+        # the time inside the solver calls alone
+        "solve_time_us": {"median": float(np.median(step)), "p99": float(np.percentile(step, 99))},
+        "qp_solver_time_us": ({"median": float(np.median(qp)), "p99": float(np.percentile(qp, 99))}
+                              if qp.size else None),
         "max_blend_step": {
             "v": float(np.max(np.abs(np.diff(rows["v_blend"])), initial=0.0)),
             "omega": float(np.max(np.abs(np.diff(rows["omega_blend"])), initial=0.0)),

@@ -32,7 +32,7 @@ Array = NDArray[np.float64]
 COLUMNS = (
     "t,x,y,theta,v,omega,v_op,omega_op,v_op_raw,omega_op_raw,v_int,omega_int,alpha_v,alpha_omega,"
     "v_blend,omega_blend,x_f,theta_m,h_xf,h_theta_m,phi_d,phi_error,r,phi_star,alpha,alpha_I,alpha_L,"
-    "circular,r_true,f_x,f_y,clearance,door_clearance,clamped,bound_violation,solve_us,faults"
+    "circular,r_true,f_x,f_y,clearance,door_clearance,clamped,bound_violation,step_us,qp_us,faults"
 ).split(",")
 
 
@@ -178,11 +178,11 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
             obs = tamper(k, obs)
         t0 = time.perf_counter()
         cmd = ctrl.step(obs)
-        solve_us = (time.perf_counter() - t0) * 1e6
+        step_us = (time.perf_counter() - t0) * 1e6
         lo, hi = setup.robot.limits.level0_box(u_prev, scn.dt)
         violation = bool(np.any(cmd.u < lo - 1e-9) or np.any(cmd.u > hi + 1e-9))
         clear, door_clear = clearances(setup, pose)
-        _record(rows, t, pose, obs, cmd, v_int, clear, door_clear, violation, solve_us, _true_r(setup, pose))
+        _record(rows, t, pose, obs, cmd, v_int, clear, door_clear, violation, step_us, _true_r(setup, pose))
         crossed = crossed or door_crossed(setup, pose)
         if _finished(setup, pose, crossed):
             break
@@ -204,7 +204,7 @@ def _true_r(setup: Setup, pose: Array) -> float:
     return float(np.hypot(*(setup.door.posts[0] - c[:2])))
 
 
-def _record(rows, t, pose, obs: Observation, cmd: Command, v_int, clear, door_clear, violation, solve_us,
+def _record(rows, t, pose, obs: Observation, cmd: Command, v_int, clear, door_clear, violation, step_us,
             r_true) -> None:
     f = obs.corridor
     d = cmd.diagnostics
@@ -218,7 +218,7 @@ def _record(rows, t, pose, obs: Observation, cmd: Command, v_int, clear, door_cl
         r=d.get("r", np.nan), phi_star=d.get("phi_star", np.nan), alpha=d.get("alpha", 0.0),
         alpha_I=d.get("alpha_I", 0.0), alpha_L=d.get("alpha_L", 0.0), circular=d.get("circular", 0.0), r_true=r_true, f_x=cmd.force[0], f_y=cmd.force[1],
         clearance=clear, door_clearance=door_clear, clamped=float(cmd.clamped), bound_violation=float(violation),
-        solve_us=solve_us, faults=";".join(cmd.faults),
+        step_us=step_us, qp_us=d.get("solve_us", np.nan), faults=";".join(cmd.faults),
     )
     for c in COLUMNS:
         rows[c].append(vals[c])

@@ -96,6 +96,7 @@ def test_run_writes_result_json(short_run):
     assert m["bound_violations"] == 0
     assert m["collisions"] == 0 and m["min_clearance"] > 0.0
     assert isinstance(result["faults"], dict)
+    assert not [f for f in result["faults"] if f.startswith(("internal_error", "qp_"))]
 
 
 def test_run_writes_trajectory_csv(short_run):

@@ -146,6 +146,8 @@ def test_level0_is_never_left(cfg, u0, warmup, steps):
         level0_ok(ctrl, u_prev, cmd.u, dt)
         assert np.all(np.isfinite(cmd.force)) and np.all(np.isfinite(cmd.assist))
         assert np.linalg.norm(cmd.force) <= cfg.force.cap * (1 + 1e-12)
+        # a failure of the controller's own code would also give a safe command: it must not
+        assert not any(f.startswith("internal_error") for f in cmd.faults), cmd.faults
         u_prev, k = cmd.u, k + 1
 
 
@@ -516,3 +518,23 @@ def test_force_is_reported_along_the_applied_correction():
     assert np.any(cmd.force != 0.0)
     assert np.linalg.norm(cmd.force) <= cfg.force.cap * (1 + 1e-12)
     assert float(cmd.force @ (cmd.u - cmd.v_op)) > 0.0
+
+
+def test_after_a_fault_while_moving_a_zero_command_brings_no_acceleration():
+    """The user's limited command restarts from the safe command: once the joystick is fresh
+    again and asks for 0, the chair must not speed up toward the user's old command."""
+    cfg = ControllerConfig(mode="none")
+    ctrl = SharedController(cfg)
+    t = 0.0
+    for _ in range(40):
+        ctrl.step(Observation(t=t, v_op=np.array([0.8, 0.0]), joystick_t=t))
+        t += cfg.dt
+    for _ in range(40):  # stale joystick: the chair decelerates to rest
+        ctrl.step(Observation(t=t, v_op=np.array([0.8, 0.0]), joystick_t=0.0))
+        t += cfg.dt
+    prev = ctrl.u_prev.copy()
+    for _ in range(20):
+        cmd = ctrl.step(Observation(t=t, v_op=np.zeros(2), joystick_t=t))
+        assert np.all(np.abs(cmd.u) <= np.abs(prev) + 1e-12)
+        prev = cmd.u
+        t += cfg.dt

@@ -176,3 +176,23 @@ def test_distance_and_barrier_constraints():
     assert float(grad[0] @ r.u) == pytest.approx(-2.0 * 0.2, abs=1e-8)
     s = stack("both", [t, b])
     assert s.rows == 2
+
+
+def test_feature_task_builders():
+    """The builders give the rows of (4.6), of the interval form and of the doorpost task."""
+    from qpctl.features.corridor import CorridorFeatures, corridor_jacobian
+    from qpctl.features.doorpost import DoorpostFeature, doorpost_jacobian
+    from qpctl.frames import Mount
+    from qpctl.task import corridor_interval_task, corridor_task, doorpost_task
+
+    m = Mount(l=0.4, w=0.32, h=0.8)
+    f = CorridorFeatures(0.2, -0.1)
+    J = corridor_jacobian(f, m)
+    t = corridor_task(f, m, 0.3, [0.0, -0.38])
+    assert np.allclose(t.A, J) and np.allclose(t.lower, -0.3 * np.array([0.2, 0.28]))
+    iv = corridor_interval_task(f, m, 0.3, [-0.3, -0.5], [0.3, -0.2])
+    assert np.allclose(iv.lower, 0.3 * np.array([-0.5, -0.4])) and np.allclose(iv.upper, 0.3 * np.array([0.1, -0.1]))
+    d = DoorpostFeature(0.4, 1.0)
+    dm = Mount(l=0.0, w=-0.32, h=0.5, theta=-0.88)
+    dt_ = doorpost_task(d, dm, 2.0, 0.1)
+    assert np.allclose(dt_.A, doorpost_jacobian(d, dm)[:1]) and dt_.lower[0] == pytest.approx(-2.0 * 0.3)

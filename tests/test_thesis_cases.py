@@ -275,7 +275,7 @@ def test_printed_force_signs_push_the_stick_toward_the_wall_in_most_active_steps
         f = CorridorFeatures(rows["x_f"][i], rows["theta_m"][i])
         J = corridor_jacobian(f, mount)
         h = np.array([rows["h_xf"][i], rows["h_theta_m"][i]])
-        F = force_feedback_printed(continuous_pinv(J, h) @ J, f.x_f, f.theta_m, 0.7, 3.3, a.theta_m_star)
+        F = force_feedback_printed(continuous_pinv(J, h) @ J, f.x_f, f.theta_m, 0.7, 3.3, setup.controller.theta_m_star)
         active += 1
         wrong += float(F @ corr) < 0
     assert active > 100 and wrong / active > 0.5

@@ -74,6 +74,10 @@ class DoorwayAssistParams:
     r_u: float = 0.1
     g: float = 2.0
 
+    def __post_init__(self) -> None:
+        if not (0 <= self.r_u < self.r_s) or self.g < 0:
+            raise ValueError("doorway_assist: need 0 <= r_u < r_s and g >= 0")
+
 
 def doorway_alpha(r: float, error: float, hold: float | None, params: DoorwayAssistParams) -> tuple[float, float, float]:
     """(alpha, alpha_I, alpha_L) of (4.14)-(4.16) for one doorpost.

@@ -66,7 +66,7 @@ def qp_projection(v_op: Array, J: Array, e: Array, h: Array, lam: float, lo: Arr
     user = track("user", v_op, None if metric is None else np.asarray(metric, dtype=float))
     target = -lam * np.asarray(e, dtype=float)
     u = np.zeros(np.size(v_op))
-    levels_out, spent, status, warm_out = None, 0.0, "optimal", ()
+    levels_out, spent, warm_out = None, 0.0, ()
     sub_lo, sub_hi = velocity_box if velocity_box is not None else (lo, hi)
     S = np.ones(np.size(v_op)) if metric is None else 1.0 / np.sqrt(np.asarray(metric, dtype=float))
     for weight, rows in subsets(np.asarray(h, dtype=float)):
@@ -82,7 +82,7 @@ def qp_projection(v_op: Array, J: Array, e: Array, h: Array, lam: float, lo: Arr
         u += weight * r.u
         if levels_out is None or weight > 0.5:
             levels_out, warm_out = r.levels, r.warm
-    return HQPResult(np.clip(u, lo, hi), levels_out or (), status, spent, warm_out, unclipped=u)
+    return HQPResult(np.clip(u, lo, hi), levels_out or (), "optimal", spent, warm_out, unclipped=u)
 
 
 def _unconstrained(v_op: Array, J: Array, b: Array, S: Array) -> Array:
