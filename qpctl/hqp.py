@@ -70,6 +70,7 @@ class HQPResult:
     solve_time: float  # seconds spent inside the solver calls
     warm: tuple[Array, ...] = ()  # each level's primal solution, to warm-start the next tick
     unclipped: Array | None = None  # for a mixture of solutions: the mixture before level 0
+    truncated_at: int | None = None  # a level no solver could solve within the holds: from it on, kept
 
     @property
     def ok(self) -> bool:
@@ -123,6 +124,7 @@ def _solve(P, q, G, h, solver: str, initvals) -> Array:
             # dense matrices are what these problems are; qpsolvers converts them for osqp and
             # clarabel, and says so
             warnings.simplefilter("ignore", SparseConversionWarning)
+            warnings.simplefilter("ignore", UserWarning)  # clarabel's "AlmostSolved": sol.found says it
             sol = qpsolvers.solve_problem(problem, solver=solver, **kwargs)
     if sol.x is None or not sol.found or not np.all(np.isfinite(sol.x)):
         raise SolverError(f"{solver} found no solution")
@@ -207,6 +209,7 @@ def solve_hqp(
     held_G: list[Array] = []
     held_h: list[Array] = []
     best: list[float] = []  # each solved level's own optimal residual
+    truncated = None
     primal: list[Array] = []
     u = np.clip(np.zeros(lo.size), lo, hi)
     spent = 0.0
@@ -223,8 +226,13 @@ def solve_hqp(
             try:
                 x = _solve_robustly(P, q, G, h, solver, init)
             except SolverError as exc:
-                return HQPResult(u, _at(stacked[:p], u), f"failed: level {p + 1}: {exc}",
-                                 spent + time.perf_counter() - t0)
+                if p == 0:
+                    return HQPResult(u, (), f"failed: level 1: {exc}", spent + time.perf_counter() - t0)
+                # every solver refused a level whose feasible set is a sliver of the holds (a
+                # degenerate vertex): the higher levels' command satisfies all of them, keep it
+                spent += time.perf_counter() - t0
+                truncated = p + 1
+                break
             spent += time.perf_counter() - t0
             cand = pinned.copy()
             cand[free] = np.clip(x[:n], lo_f, hi_f)
@@ -252,7 +260,7 @@ def solve_hqp(
                             (h_ + np.maximum(slack, 0.0) + tol)[live] / s_)
         held_G.append(Gf)
         held_h.append(hf)
-    return HQPResult(u, _at(stacked, u), "optimal", spent, tuple(primal))
+    return HQPResult(u, _at(stacked, u), "optimal", spent, tuple(primal), truncated_at=truncated)
 
 
 def _worsens(stacked, best: list[float], u: Array) -> bool:

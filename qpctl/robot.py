@@ -110,14 +110,14 @@ class Unicycle:
         return self.G(state) @ np.asarray(u, dtype=float)
 
     def integrate(self, state: Array, u: Array, dt: float) -> Array:
-        """Exact integration of (1.2) for a command held over dt (an arc, or a line)."""
+        """Exact integration of (1.2) for a command held over dt (an arc, or a line).
+
+        The chord of the arc is v dt sinc(omega dt / 2) along theta + omega dt / 2: the same as
+        (v / omega)(sin theta_1 - sin theta, ...) but without its cancellation for tiny omega.
+        """
         x, y, th = state
         v, w = float(u[0]), float(u[1])
-        if abs(w * dt) < 1e-9:
-            # second-order expansion of the arc: exact to rounding for tiny turns
-            mid = th + 0.5 * w * dt
-            return np.array([x + v * dt * np.cos(mid), y + v * dt * np.sin(mid), wrap_angle(th + w * dt)])
-        th1 = th + w * dt
-        return np.array(
-            [x + v / w * (np.sin(th1) - np.sin(th)), y - v / w * (np.cos(th1) - np.cos(th)), wrap_angle(th1)]
-        )
+        half = 0.5 * w * dt
+        chord = v * dt * np.sinc(half / np.pi)
+        mid = th + half
+        return np.array([x + chord * np.cos(mid), y + chord * np.sin(mid), wrap_angle(th + w * dt)])
