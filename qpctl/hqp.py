@@ -78,7 +78,7 @@ class HQPResult:
 
 
 class SolverError(RuntimeError):
-    pass
+    """Every solver tried refused a level."""
 
 
 def _rows(tasks: Sequence[Task]) -> tuple[Array, Array, Array, Array, tuple[str, ...]]:

@@ -3,7 +3,7 @@
 name: assisted_corridor_drift
 seed: 0
 dt: 0.05
-duration: 40.0
+duration: 60.0
 task: corridor_following
 mode: analytic
 world:
@@ -14,4 +14,4 @@ robot:
 user:
   model: drift
   params: {omega: -0.3}
-  goal: [28.0, 0.0]
+  goal: [22.0, 0.0]

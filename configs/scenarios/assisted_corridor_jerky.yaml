@@ -3,7 +3,7 @@
 name: assisted_corridor_jerky
 seed: 0
 dt: 0.05
-duration: 40.0
+duration: 60.0
 task: corridor_following
 mode: analytic
 world:
@@ -14,4 +14,4 @@ robot:
 user:
   model: jerky
   params: {amp: 0.6, rate: 0.2}
-  goal: [28.0, 0.0]
+  goal: [22.0, 0.0]
