@@ -23,7 +23,7 @@ from .blend.analytic import (
     linear_blend,
     projection_blend,
 )
-from .features.corridor import CorridorFeatures, corridor_jacobian
+from .features.corridor import CorridorFeatures, corridor_jacobian, desired_theta_m
 from .features.doorpost import DoorpostFeature
 from .frames import Mount
 from .blend.qp import weighted_track, qp_doorway, qp_interval, qp_linear, qp_projection
@@ -183,8 +183,6 @@ class SharedController:
 
     @property
     def theta_m_star(self) -> float:
-        from .features.corridor import desired_theta_m
-
         c = self.config
         return desired_theta_m(c.corridor_mount) if c.theta_m_star is None else c.theta_m_star
 

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, ValidationErro
 
 from qpctl.blend.analytic import DoorwayAssistParams
 from qpctl.controller import TASK_MODES, ControllerConfig, CorridorAssist, Interval
+from qpctl.features.corridor import desired_theta_m
 from qpctl.frames import Mount
 from qpctl.haptics import ForceParams
 from qpctl.laws import CorridorLawGains, DoorwayLawParams
@@ -354,8 +355,6 @@ def load_controller(scn: Scenario, base: Path, robot: Unicycle, models: dict[str
     )
     # the door camera is chosen by sim.runner.prepare, from the side of the task's door
     door_mount = models["door_right"]
-    from qpctl.features.corridor import desired_theta_m
-
     tm_star = spec.theta_m_star if spec.theta_m_star is not None else desired_theta_m(models["corridor"])
     assist = CorridorAssist(
         x_f=Interval(**a.x_f.model_dump()),
