@@ -4,8 +4,8 @@ solver table. Prints one JSON object; every figure comes from this one run.
 - ``step``: median and p99 of SharedController.step for the analytic corridor assist (4.7) and
   for qp_projection / qp_interval, replaying the observations of two real runs (a drifting and
   a jerky user); ``ratio`` is QP over analytic (the issue's bound: at most 2.0).
-- ``qp_mode_vs_bare_solves``: the qp mode (8 wall rows above the task and the user) against
-  the time its solver calls take through qpsolvers (the floor of any QP step).
+- ``qp_mode_vs_bare_solves``: the qp mode's QP step (8 wall rows, the features, the sharing)
+  against the time its solver calls take through qpsolvers, and against one call per level.
 - ``solvers``: the hierarchies that qp_interval builds on the same runs, solved by each solver
   of qpctl.hqp: median time and the largest violation of level 0 and of the held levels.
 """
@@ -72,47 +72,66 @@ def solver_table(problems) -> dict:
 
 
 def guideline_overhead(config, robot, obs) -> dict:
-    """The qp mode (8 wall rows, the task, the user) against the solver calls it makes: the
-    very problems of each step (recorded by solve_hqp's trace), solved again through qpsolvers
-    with the same solver, one call per level, timed alone: the floor of any QP step. Also the
-    time of solve_hqp itself on the same levels (the cascade without the controller)."""
-    import qpctl.blend.qp as blend_qp
+    """The qp mode (8 wall rows, the features, the sharing) against the solver calls under it.
 
-    levels_of_step, step, hqp, bare = [], [], [], []
-    solve = blend_qp.solve_hqp
-    blend_qp.solve_hqp = lambda *a, **k: (levels_of_step.append((a, k)), solve(*a, **k))[1]
+    Each tick's qp_guideline call is recorded in a controller run, then timed alone (its QP
+    step: the sharing level built from v_op, v_r and A, and the cascade), together with
+    solve_hqp on the same levels and the bare solves of the very problems it poses (recorded
+    by solve_hqp's trace), each through qpsolvers with the same solver, timed alone. Two
+    floors: the calls the step makes, and one call per level as a plain cascade makes them
+    (the levels that the current command already meets are proved so without a call).
+    """
+    from qpctl import controller
+    from qpctl.blend.qp import blend_tasks, qp_guideline
+
+    calls = []
+    controller.qp_guideline = lambda *a, **k: (calls.append((a, k)), qp_guideline(*a, **k))[1]
     try:
         ctrl = SharedController(config, robot)
         for o in obs:
             ctrl.step(o)
     finally:
-        blend_qp.solve_hqp = solve
-    for _ in range(REPEATS):
-        ctrl = SharedController(config, robot)
-        for o in obs:
-            t0 = time.perf_counter_ns()
-            ctrl.step(o)
-            step.append((time.perf_counter_ns() - t0) / 1e3)
-    for a, k in levels_of_step:
+        controller.qp_guideline = qp_guideline
+    step = step_times(config, robot, obs, REPEATS)
+    rows = []
+    for a, k in calls:
+        safety, task, v_op, v_r, A, lo, hi, metric = a[:8]
+        levels = [lv for lv in (safety, task) if lv] + [blend_tasks(v_op, v_r, A, metric)]
         trace: list = []
+        solve_hqp(levels, lo, hi, config.solver, trace=trace)
+        if not trace:
+            rows.append((0.0, 0.0, 0.0, 0.0, 0))  # the closed form: no solver call
+            continue
         t0 = time.perf_counter_ns()
-        solve(*a, **k, trace=trace)
-        hqp.append((time.perf_counter_ns() - t0) / 1e3)
-        t = 0
-        for P, q, G, h in trace:
+        qp_guideline(*a, **k)
+        t_mode = time.perf_counter_ns() - t0
+        t0 = time.perf_counter_ns()
+        solve_hqp(levels, lo, hi, config.solver)
+        t_hqp = time.perf_counter_ns() - t0
+        made = every = 0
+        for P, q, G, h, solved in trace:
             t0 = time.perf_counter_ns()
             qpsolvers.solve_qp(P, q, G, h, solver=config.solver)
-            t += time.perf_counter_ns() - t0
-        bare.append(t / 1e3)
-    step, hqp, bare = np.array(step), np.array(hqp), np.array(bare)
-    # ticks where nothing binds take solve_hqp's closed form and call no solver: the floor of
-    # the others is what the ratios compare with
-    solved = bare > 0
+            dt = time.perf_counter_ns() - t0
+            every += dt
+            made += dt if solved else 0
+        rows.append((t_mode / 1e3, t_hqp / 1e3, made / 1e3, every / 1e3, sum(t[4] for t in trace)))
+    mode, hqp, made, every, n_calls = np.array(rows).T
+    solved = made > 0
     per_tick = np.tile(solved, REPEATS)
-    return {"step": stats(step), "step_with_solves": stats(step[per_tick]), "solve_hqp": stats(hqp[solved]),
-            "bare_solves": stats(bare[solved]), "ticks_without_solver_call": round(float(1 - solved.mean()), 3),
-            "ratio_median": round(float(np.median(step[per_tick]) / np.median(bare[solved])), 3),
-            "solve_hqp_ratio_median": round(float(np.median(hqp[solved]) / np.median(bare[solved])), 3)}
+    med = {name: float(np.median(v[solved])) for name, v in
+           (("mode", mode), ("hqp", hqp), ("made", made), ("every", every))}
+    return {"controller_step": stats(step), "controller_step_with_solves": stats(step[per_tick]),
+            "qp_step": stats(mode[solved]), "solve_hqp": stats(hqp[solved]),
+            "bare_solves_made": stats(made[solved]), "bare_solves_one_per_level": stats(every[solved]),
+            "ticks_without_solver_call": round(float(1 - solved.mean()), 3),
+            "calls_per_solver_tick": round(float(n_calls[solved].mean()), 3),
+            "ratio_qp_step_over_calls_made": round(med["mode"] / med["made"], 3),
+            "ratio_qp_step_over_one_call_per_level": round(med["mode"] / med["every"], 3),
+            "ratio_solve_hqp_over_calls_made": round(med["hqp"] / med["made"], 3),
+            "ratio_solve_hqp_over_one_call_per_level": round(med["hqp"] / med["every"], 3),
+            "ratio_controller_step_over_one_call_per_level": round(
+                float(np.median(step[per_tick])) / med["every"], 3)}
 
 
 def main() -> None:

@@ -12,6 +12,8 @@ scalar and an array of the same shape for an array. Shape parameters (limits, ga
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -41,7 +43,7 @@ def _finite(**params: float) -> dict[str, float]:
     out = {}
     for name, value in params.items():
         v = float(value)
-        if not np.isfinite(v):
+        if not math.isfinite(v):
             raise ValueError(f"{name} must be finite, got {value!r}")
         out[name] = v
     return out

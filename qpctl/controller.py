@@ -9,6 +9,8 @@ not seen fades its task out (over ``fade_time``) with a fault, without stopping 
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -183,7 +185,9 @@ class Command:
 
 
 def _finite(*values) -> bool:
-    return all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in values if v is not None)
+    # (math.isfinite for the scalars: numpy costs microseconds per call on them)
+    return all(math.isfinite(v) if isinstance(v, float) else bool(np.isfinite(np.asarray(v, dtype=float)).all())
+               for v in values if v is not None)
 
 
 class SharedController:

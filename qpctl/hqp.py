@@ -84,21 +84,54 @@ class SolverError(RuntimeError):
     """Every solver tried refused a level."""
 
 
-def _rows(tasks: Sequence[Task]) -> tuple[Array, Array, Array, Array, tuple[str, ...]]:
-    if len(tasks) == 1:
-        t = tasks[0]
-        return t.A, t.lower, t.upper, t.weights, (t.name,)
-    A = np.vstack([t.A for t in tasks])
-    lo = np.concatenate([t.lower for t in tasks])
-    hi = np.concatenate([t.upper for t in tasks])
-    w = np.concatenate([t.weights for t in tasks])
-    return A, lo, hi, w, tuple(t.name for t in tasks)
+@dataclass(frozen=True)
+class _Stack:
+    """Every row of every level, one level after another (a level's arrays are views), so that
+    the checks on all levels at once cost one product instead of one per level."""
 
+    A: Array
+    lower: Array
+    upper: Array
+    rho: Array  # the tasks' weights
+    starts: Array  # first row of each level
+    names: tuple[tuple[str, ...], ...]
 
-def _two_sided(A: Array, lo: Array, hi: Array) -> tuple[Array, Array]:
-    """G x <= h rows for lo <= A x <= hi, dropping the infinite sides."""
-    up, dn = np.isfinite(hi), np.isfinite(lo)
-    return np.vstack([A[up], -A[dn]]), np.concatenate([hi[up], -lo[dn]])
+    @classmethod
+    def of(cls, levels: Sequence[Sequence[Task]]) -> _Stack:
+        tasks, starts, names, rows = [], [], [], 0
+        for lv in levels:
+            k = sum(t.A.shape[0] for t in lv)
+            if k:  # a level without rows does nothing: dropped
+                tasks += lv
+                starts.append(rows)
+                names.append(tuple(t.name for t in lv))
+                rows += k
+        if len(tasks) == 1:
+            t = tasks[0]
+            return cls(t.A, t.lower, t.upper, t.weights, np.array(starts), tuple(names))
+        return cls(np.vstack([t.A for t in tasks]), np.concatenate([t.lower for t in tasks]),
+                   np.concatenate([t.upper for t in tasks]), np.concatenate([t.weights for t in tasks]),
+                   np.array(starts), tuple(names))
+
+    def level(self, p: int) -> tuple[Array, Array, Array, Array]:
+        s, e = self.bounds(p)
+        return self.A[s:e], self.lower[s:e], self.upper[s:e], self.rho[s:e]
+
+    def bounds(self, p: int) -> tuple[int, int]:
+        return int(self.starts[p]), int(self.starts[p + 1]) if p + 1 < len(self.starts) else len(self.rho)
+
+    def slack(self, u: Array) -> Array:
+        """Every row's slack at u: its distance outside its interval."""
+        y = self.A @ u
+        return y - np.minimum(np.maximum(y, self.lower), self.upper)
+
+    def residuals(self, w: Array) -> Array:
+        """Each level's weighted residual sqrt(sum rho w^2) for the slacks w."""
+        return np.sqrt(np.add.reduceat(self.rho * w * w, self.starts))
+
+    def results(self, w: Array) -> tuple[LevelResult, ...]:
+        res = self.residuals(w)
+        return tuple(LevelResult(self.names[p], w[slice(*self.bounds(p))], float(res[p])) for p in range(len(res)))
 
 
 @contextmanager
@@ -173,56 +206,64 @@ def _regularised(H: Array, eps: float) -> tuple[Array, bool]:
     return (V * (lam + np.where(weak, eps, 0.0))) @ V.T, False
 
 
-def _level_problem(A, l_, h_, rho, held_G, held_h, lo, hi, regularisation):
+def _level_problem(A, l_, h_, rho, held_G, held_h, lo, hi, regularisation, diagonal=None):
     """The QP of one level over x = (u, w): w are the slacks of its interval rows; its equality
     rows enter the objective directly (their slack is a u - b), so the problem has no equality
     constraints, which an active-set solver finds degenerate next to a tiny regularisation.
-    G is filled in place: stacking blocks costs more than the solve on problems this small."""
+    G is filled in place: stacking blocks costs more than the solve on problems this small.
+    ``diagonal`` = (num, den) gives the objective of a level of per-component tracking rows
+    (:func:`_separable`) directly: its curvature is diagonal, no eigen-decomposition needed."""
     n = lo.size
     eq = l_ == h_
     inter = ~eq
-    Ai, li, hi_ = A[inter], l_[inter], h_[inter]
-    k = Ai.shape[0]
-    up, dn = np.isfinite(hi_), np.isfinite(li)
-    n_up, n_dn, n_held = int(up.sum()), int(dn.sum()), held_G.shape[0]
-    G = np.zeros((n_held + n_up + n_dn + 2 * n, n + k))
-    G[:n_held, :n] = held_G
-    r = n_held
-    # l <= a u - w <= h: a u - w <= h and -a u + w <= -l, for the finite sides
-    G[r:r + n_up, :n] = Ai[up]
-    G[r + np.arange(n_up), n + np.flatnonzero(up)] = -1.0
-    r += n_up
-    G[r:r + n_dn, :n] = -Ai[dn]
-    G[r + np.arange(n_dn), n + np.flatnonzero(dn)] = 1.0
-    r += n_dn
-    # the box as rows (the slacks are unbounded): cheaper than qpsolvers' bound conversion
+    k = 0 if diagonal is not None else int(inter.sum())
     idx = np.arange(n)
-    G[r + idx, idx] = 1.0
-    G[r + n + idx, idx] = -1.0
-    h = np.concatenate([held_h, hi_[up], -li[dn], hi, -lo])
+    if k == 0:
+        G = np.empty((held_G.shape[0] + 2 * n, n))
+        G[:held_G.shape[0]] = held_G
+        G[held_G.shape[0]:] = np.vstack([np.eye(n), -np.eye(n)]) if n != 2 else _BOX2
+        h = np.concatenate([held_h, hi, -lo])
+    else:
+        Ai, li, hi_ = A[inter], l_[inter], h_[inter]
+        up, dn = np.isfinite(hi_), np.isfinite(li)
+        n_up, n_dn, n_held = int(up.sum()), int(dn.sum()), held_G.shape[0]
+        G = np.zeros((n_held + n_up + n_dn + 2 * n, n + k))
+        G[:n_held, :n] = held_G
+        r = n_held
+        # l <= a u - w <= h: a u - w <= h and -a u + w <= -l, for the finite sides
+        G[r:r + n_up, :n] = Ai[up]
+        G[r + np.arange(n_up), n + np.flatnonzero(up)] = -1.0
+        r += n_up
+        G[r:r + n_dn, :n] = -Ai[dn]
+        G[r + np.arange(n_dn), n + np.flatnonzero(dn)] = 1.0
+        r += n_dn
+        # the box as rows (the slacks are unbounded): cheaper than qpsolvers' bound conversion
+        G[r + idx, idx] = 1.0
+        G[r + n + idx, idx] = -1.0
+        h = np.concatenate([held_h, hi_[up], -li[dn], hi, -lo])
     P = np.zeros((n + k, n + k))
     q = np.zeros(n + k)
-    if eq.any():
+    if diagonal is not None:
+        num, den = diagonal
+        weak = den < WEAK_CURVATURE
+        P[idx, idx] = den + regularisation * weak
+        q[:n] = -num
+        full_rank = not weak.any()
+    elif eq.any():
         Ae, be, re = A[eq], l_[eq], rho[eq]
         P[:n, :n], full_rank = _regularised((Ae.T * re) @ Ae, regularisation)
         q[:n] = -(Ae.T * re) @ be
     else:
         P[idx, idx], full_rank = regularisation, False
-    P[n + np.arange(k), n + np.arange(k)] = rho[inter]
+    if k:
+        P[n + np.arange(k), n + np.arange(k)] = rho[inter]
     # equalities alone that fix every component: the levels below cannot move u (but within
     # the hold tolerance), so they need not be solved
     return P, q, G, h, full_rank and k == 0
 
 
-def _residuals(stacked, u: Array) -> tuple[list[Array], list[float]]:
-    """Each level's slacks and weighted residual at u."""
-    slacks, res = [], []
-    for A, l_, h_, rho, _ in stacked:
-        y = A @ u
-        w = y - np.minimum(np.maximum(y, l_), h_)
-        slacks.append(w)
-        res.append(float(np.sqrt(rho @ (w * w))))
-    return slacks, res
+_BOX2 = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+_NO_PRIMAL = np.zeros(0)  # the warm start of a level that needed no solve
 
 
 def solve_hqp(
@@ -240,44 +281,79 @@ def solve_hqp(
     the fallback point) are substituted before solving. The returned u is always inside the
     box: on a solver failure it is the box point nearest the origin, or the last level's
     solution, and ``status`` says what failed (the controller then falls back to its safe
-    command). ``trace``, when given, receives the (P, q, G, h) of every solver call, so that
-    a benchmark can time the bare solves of the very same problems.
+    command). ``trace``, when given, receives (P, q, G, h, solved) for every level: the problem
+    of each solver call (solved True), and the problem a plain cascade would solve at each
+    level the shortcuts below skip (False), so that a benchmark can time the bare solves of
+    the very same problems.
+
+    Two exact shortcuts skip solver calls. The last level's own optimum in the box, when it is
+    per-component tracking and meets every higher row, is the lexicographic optimum. And a
+    level of interval rows (not the last) that the current command already meets has optimal
+    slack 0: its rows are held as they are, with no solve (any zero-slack point is as good as
+    another to the levels below, which are solved under the same holds).
     """
     if solver not in SOLVERS:
         raise ValueError(f"solver {solver!r} is not one of {', '.join(SOLVERS)}")
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
-    stacked = [_rows(t) for t in levels if len(t)]
+    u = np.minimum(np.maximum(0.0, lo), hi)
+    if not any(t.rows for lv in levels for t in lv):
+        return HQPResult(u, (), "optimal", 0.0)
+    stack = _Stack.of(levels)
+    last = len(stack.starts) - 1
+    upper_rows = stack.bounds(last)[0]  # the rows above the last level
+    has_eq = np.logical_or.reduceat(stack.lower == stack.upper, stack.starts)
+    diagonal = _separable(stack.level(last))
     # (an equality row above is met by the last level's optimum only by chance: not worth trying)
-    if (stacked and not any((l_ == h_).any() for _, l_, h_, _, _ in stacked[:-1])
-            and (u_sep := _separable(stacked[-1], lo, hi, regularisation)) is not None and _meets(stacked[:-1], u_sep)):
-        # the last level's own optimum in the box meets every higher row exactly: each higher
-        # level is at its best (zero residual) and the last at its optimum over a larger set,
-        # so this is the lexicographic optimum, found without a solver call (the usual tick:
-        # nothing is near its limit)
-        return HQPResult(u_sep, _at(stacked, u_sep), "optimal", 0.0)
+    if diagonal is not None and not has_eq[:last].any():
+        u_sep = np.minimum(np.maximum(diagonal[0] / (diagonal[1] + regularisation), lo), hi)
+        w = stack.slack(u_sep)
+        if not w[:upper_rows].any():
+            # each higher level is at its best (zero residual) and the last at its optimum over
+            # a larger set (the usual tick: nothing is near its limit)
+            return HQPResult(u_sep, stack.results(w), "optimal", 0.0)
     free = hi - lo > 1e-12
     all_free = bool(free.all())
-    pinned = np.where(free, 0.0, lo)
-    n = int(free.sum())
-    lo_f, hi_f = (lo, hi) if all_free else (lo[free], hi[free])
+    if all_free:
+        n, lo_f, hi_f = lo.size, lo, hi
+    else:
+        pinned = np.where(free, 0.0, lo)
+        n, lo_f, hi_f = int(free.sum()), lo[free], hi[free]
     held_G, held_h = np.zeros((0, n)), np.zeros(0)
-    best: list[float] = []  # each solved level's own optimal residual
+    best = np.zeros(last + 1)  # each solved level's own optimal residual
     truncated = None
     primal: list[Array] = []
-    u = np.minimum(np.maximum(0.0, lo), hi)
     spent = 0.0
-    last = len(stacked) - 1
-    for p, (A_full, l_full, h_full, rho, _) in enumerate(stacked):
+    w_u = stack.slack(u)  # every row's slack at the current command
+
+    def rows(s: int, e: int) -> tuple[Array, Array, Array]:
+        A, l_, h_ = stack.A[s:e], stack.lower[s:e], stack.upper[s:e]
         if all_free:
-            A, l_, h_ = A_full, l_full, h_full
-        else:
-            shift = A_full @ pinned
-            A, l_, h_ = A_full[:, free], l_full - shift, h_full - shift
+            return A, l_, h_
+        shift = A @ pinned
+        return A[:, free], l_ - shift, h_ - shift
+
+    unheld = None  # first row of the levels met as they came, whose rows are not held yet
+    for p in range(last + 1):
+        s, e = stack.bounds(p)
+        if p < last and not has_eq[p] and not w_u[s:e].any():
+            primal.append(_NO_PRIMAL)
+            if trace is not None:  # what a plain cascade would solve here, for the benchmarks' floor
+                above = (held_G, held_h) if unheld is None else _hold(*rows(unheld, s), None, held_G, held_h)
+                rho = stack.rho[s:e]
+                trace.append(_level_problem(*rows(s, e), rho / rho.max(), *above, lo_f, hi_f, regularisation)[:4]
+                             + (False,))
+            unheld = s if unheld is None else unheld
+            continue
+        if unheld is not None:  # held together: one call for consecutive met levels
+            held_G, held_h = _hold(*rows(unheld, s), None, held_G, held_h)
+            unheld = None
+        A, l_, h_ = rows(s, e)
+        rho = stack.rho[s:e]
         if n:
             P, q, G, h, determined = _level_problem(A, l_, h_, rho / rho.max(), held_G, held_h, lo_f, hi_f,
-                                                    regularisation)
+                                                    regularisation, diagonal if p == last and all_free else None)
             if trace is not None:
-                trace.append((P, q, G, h))
+                trace.append((P, q, G, h, True))
             init = warm[p] if p < len(warm) and warm[p].shape == q.shape else None
             t0 = time.perf_counter()
             try:
@@ -296,69 +372,56 @@ def solve_hqp(
                 full = pinned.copy()
                 full[free] = cand
                 cand = full
-            if p and _worsens(stacked[:p], best, cand):
+            w = stack.slack(cand)
+            if p and (stack.residuals(w)[:p] > best[:p] * (1.0 + PRIORITY_REL) + PRIORITY_ABS).any():
                 # the solver's accuracy let this level push a higher one past its hold: keep
                 # the higher levels' command, so that priorities stay strict
                 break
-            u = cand
+            u, w_u = cand, w
             primal.append(x)
             if determined:
                 break
-        y = A_full @ u
-        slack = y - np.minimum(np.maximum(y, l_full), h_full)
-        best.append(float(np.sqrt(rho @ (slack * slack))))
         if p == last:
             break
+        slack = w_u[s:e]
+        best[p] = float(np.sqrt(rho @ (slack * slack)))
         held_G, held_h = _hold(A, l_, h_, slack, held_G, held_h)
-    return HQPResult(u, _at(stacked, u), "optimal", spent, tuple(primal), truncated_at=truncated)
+    return HQPResult(u, stack.results(w_u), "optimal", spent, tuple(primal), truncated_at=truncated)
 
 
 def _hold(A, l_, h_, slack, held_G, held_h) -> tuple[Array, Array]:
     """The held rows with this level added at its optimum: each bound relaxed by the slack it
-    needed, no more (plus the solvers' accuracy). A row that does not touch the free components
-    constrains nothing; rows are scaled to unit norm, which keeps a tiny row from making the
-    next problem badly conditioned."""
-    tol = SLACK_ABS_TOL + SLACK_REL_TOL * np.abs(slack)
+    needed, no more (plus the solvers' accuracy); ``slack`` None for a level met exactly. A row
+    that does not touch the free components constrains nothing; rows are scaled to unit norm,
+    which keeps a tiny row from making the next problem badly conditioned."""
     norm = np.sqrt(np.einsum("ij,ij->i", A, A))
     live = norm > 1e-12
-    s_ = norm[live]
-    Gf, hf = _two_sided(A[live] / s_[:, None], (l_ + np.minimum(slack, 0.0) - tol)[live] / s_,
-                        (h_ + np.maximum(slack, 0.0) + tol)[live] / s_)
-    return np.vstack([held_G, Gf]), np.concatenate([held_h, hf])
+    if not live.all():
+        A, l_, h_, norm = A[live], l_[live], h_[live], norm[live]
+        slack = None if slack is None else slack[live]
+    if slack is None:
+        tol, below, above = SLACK_ABS_TOL, 0.0, 0.0
+    else:
+        tol = SLACK_ABS_TOL + SLACK_REL_TOL * np.abs(slack)
+        below, above = np.minimum(slack, 0.0), np.maximum(slack, 0.0)
+    upper, lower = (h_ + above + tol) / norm, (l_ + below - tol) / norm
+    A = A / norm[:, None]
+    up, dn = np.isfinite(upper), np.isfinite(lower)
+    return np.concatenate([held_G, A[up], -A[dn]]), np.concatenate([held_h, upper[up], -lower[dn]])
 
 
-def _worsens(stacked, best: list[float], u: Array) -> bool:
-    """Whether u leaves some higher level's residual above its optimum by more than the
-    guarantee (PRIORITY_ABS + PRIORITY_REL of it)."""
-    return any(r > b + PRIORITY_ABS + PRIORITY_REL * b for r, b in zip(_residuals(stacked, u)[1], best))
-
-
-def _meets(stacked, u: Array) -> bool:
-    """Whether u satisfies every row of these levels exactly (all slacks zero)."""
-    for A, l_, h_, _, _ in stacked:
-        y = A @ u
-        if not ((y >= l_).all() and (y <= h_).all()):
-            return False
-    return True
-
-
-def _separable(stacked, lo: Array, hi: Array, eps: float) -> Array | None:
+def _separable(level: tuple[Array, Array, Array, Array]) -> tuple[Array, Array] | None:
     """A single level of equalities on single components (tracking tasks such as (7.7)'s)
-    under the box splits per component: u_j = clip(sum rho b / (sum rho + eps), lo_j, hi_j) is
-    its exact solution, with no solver call. None when the level is not of that form."""
-    A, l_, h_, rho, _ = stacked
-    if np.any(l_ != h_) or np.any(np.count_nonzero(A, axis=1) != 1):
+    splits per component: with num_j = sum rho a b and den_j = sum rho a^2 over its rows,
+    u_j = clip(num_j / (den_j + eps), lo_j, hi_j) is its exact solution in the box, with no
+    solver call, and (num, den) its objective. None when the level is not of that form."""
+    A, l_, h_, rho = level
+    # (lists compare faster than arrays this small; one nonzero in each row, and as many
+    # nonzeros as rows, is one nonzero per row)
+    if l_.tolist() != h_.tolist() or np.count_nonzero(A) != A.shape[0] or not A.any(axis=1).all():
         return None
-    col = np.argmax(A != 0, axis=1)
-    a = A[np.arange(len(col)), col]
     rho = rho / rho.max()
-    num = np.bincount(col, rho * a * l_, minlength=lo.size)
-    den = np.bincount(col, rho * a * a, minlength=lo.size)
-    return np.clip(num / (den + eps), lo, hi)
+    # with one nonzero a per row, A' (rho b) and (A * A)' rho are those per-column sums
+    return A.T @ (rho * l_), (A * A).T @ rho
 
 
-def _at(stacked, u: Array) -> tuple[LevelResult, ...]:
-    """Every level's slacks and residual at the final command (a lower level may move a higher
-    one within its tolerance)."""
-    slacks, res = _residuals(stacked, u)
-    return tuple(LevelResult(t[4], w, r) for t, w, r in zip(stacked, slacks, res))

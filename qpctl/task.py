@@ -8,6 +8,8 @@ minimises the weighted squared slacks level by level. Builders turn the features
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,14 +43,15 @@ class Task:
         lo = _row_vector(self.lower, k)
         hi = _row_vector(self.upper, k)
         w = np.ones(k) if self.weights is None else _row_vector(self.weights, k)
-        # one pass over each array: these are built every control tick
-        if not np.isfinite(A.sum()):
-            raise ValueError(f"task {self.name}: A must be finite")
+        # as few passes as possible: tasks are built every control tick, and these checks
+        # cost more than the solve of a small level when written one test per property
+        if not math.isfinite(A.sum() + w.sum()):
+            raise ValueError(f"task {self.name}: A and the weights must be finite")
         if not (lo <= hi).all():
             raise ValueError(f"task {self.name}: need lower <= upper, no NaN")
-        if (np.isinf(lo) & np.isinf(hi)).any():
+        if not (math.isfinite(lo.sum()) or math.isfinite(hi.sum()) or (np.isfinite(lo) | np.isfinite(hi)).all()):
             raise ValueError(f"task {self.name}: a row needs at least one finite bound")
-        if not (np.isfinite(w.sum()) and (w > 0).all()):
+        if k and not w.min() > 0:
             raise ValueError(f"task {self.name}: weights must be positive and finite")
         object.__setattr__(self, "A", A)
         object.__setattr__(self, "lower", lo)
@@ -67,7 +70,9 @@ class Task:
 
 def _row_vector(x: ArrayLike, k: int) -> Array:
     v = np.array(x, dtype=float, ndmin=1)
-    return np.full(k, v[0]) if v.size == 1 and k != 1 else v.reshape(k)
+    if v.shape == (k,):
+        return v
+    return np.full(k, v[0]) if v.size == 1 else v.reshape(k)
 
 
 def equality(name: str, A: ArrayLike, b: ArrayLike, weights: ArrayLike | None = None, gain: float = 1.0) -> Task:

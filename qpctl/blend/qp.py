@@ -23,12 +23,14 @@ _ZERO_WEIGHT = 1e-12
 def weighted_track(name: str, target: Array, weights: Array) -> Task | None:
     """u_j = target_j with weight w_j, for the components whose weight is not zero (None when
     none is left: a zero weight leaves its slack free, the row would do nothing)."""
-    w = np.broadcast_to(np.asarray(weights, dtype=float), np.shape(target))
+    b = np.asarray(target, dtype=float)
+    w = np.broadcast_to(np.asarray(weights, dtype=float), b.shape)
     keep = w > _ZERO_WEIGHT
+    if keep.all():
+        return Task(name, np.eye(b.size), b, b, w)
     if not keep.any():
         return None
-    b = np.asarray(target, dtype=float)[keep]
-    return Task(name, np.eye(keep.size)[keep], b, b, w[keep])
+    return Task(name, np.eye(b.size)[keep], b[keep], b[keep], w[keep])
 
 
 def blend_tasks(v_op: Array, v_r: Array, A: Array, metric: Array | None = None) -> list[Task]:
@@ -37,7 +39,7 @@ def blend_tasks(v_op: Array, v_r: Array, A: Array, metric: Array | None = None) 
     omega trade off when a higher level binds. The two tracks must share a level: a weighted
     track of v_r above the user's would be met exactly for any A > 0, and the command would
     jump as A leaves 0."""
-    A = np.clip(np.asarray(A, dtype=float), 0.0, 1.0)
+    A = np.minimum(np.maximum(np.asarray(A, dtype=float), 0.0), 1.0)
     M = np.ones(A.size) if metric is None else np.asarray(metric, dtype=float)
     tasks = [t for t in (weighted_track("user", v_op, M * (1.0 - A)), weighted_track("robot", v_r, M * A))
              if t is not None]
