@@ -30,6 +30,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from qpctl.checks import positive
 from qpctl.frames import Mount
 
 Array = NDArray[np.float64]
@@ -72,7 +73,7 @@ class PinholeCamera:
     mount: Mount = field(default_factory=Mount)
 
     def __post_init__(self) -> None:
-        if self.width <= 0 or self.height <= 0 or self.fx <= 0 or self.fy <= 0:
+        if not positive(self.width, self.height, self.fx, self.fy):
             raise ValueError("width, height, fx and fy must be positive")
         if len(self.dist) not in (4, 5, 8, 12, 14):
             raise ValueError(f"dist must hold 4, 5, 8, 12 or 14 OpenCV coefficients, got {len(self.dist)}")
@@ -176,7 +177,7 @@ class PinholeCamera:
 
         Pixel centres map as u' = factor * (u + 0.5) - 0.5, hence the half-pixel terms.
         """
-        if factor <= 0:
+        if not positive(factor):
             raise ValueError("factor must be positive")
         return replace(
             self,

@@ -25,6 +25,7 @@ from .blend.analytic import (
     linear_blend,
     projection_blend,
 )
+from .checks import non_negative, positive
 from .features.corridor import CorridorFeatures, corridor_jacobian, desired_theta_m
 from .features.doorpost import DoorpostFeature, doorpost_points
 from .frames import Mount
@@ -139,17 +140,17 @@ class ControllerConfig:
             raise ValueError(f"task: unknown task {self.task!r} (one of {', '.join(TASK_MODES)})")
         if self.mode not in modes:
             raise ValueError(f"mode: {self.mode!r} is not a mode of task {self.task!r} ({', '.join(modes)})")
-        if self.dt <= 0 or self.joystick_timeout <= 0 or self.fade_time <= 0:
+        if not positive(self.dt, self.joystick_timeout, self.fade_time):
             raise ValueError("dt, joystick_timeout and fade_time must be positive")
         if self.solver not in SOLVERS:
             raise ValueError(f"solver: {self.solver!r} is not one of {', '.join(SOLVERS)}")
         for name, (lo, hi) in (("danger", (self.danger_min, self.danger_max)), ("wall_danger", self.wall_danger)):
             if not 0 <= lo < hi:
                 raise ValueError(f"{name}: need 0 <= d_A_min < d_A_max, got {lo}, {hi}")
-        if self.fov_fade <= 0 or self.wall_gamma <= 0 or self.wall_safe < 0 or self.obstacle_memory < 0:
+        if not (positive(self.fov_fade, self.wall_gamma) and non_negative(self.wall_safe, self.obstacle_memory)):
             raise ValueError("fov_fade and wall_gamma must be positive, wall_safe and obstacle_memory non-negative")
         a = self.corridor_assist
-        if min(a.metric) <= 0 or a.lam <= 0 or a.interval_gain <= 0:
+        if not positive(a.metric, a.lam, a.interval_gain):
             raise ValueError("corridor_assist: metric weights, lam and interval_gain must be positive")
 
 
@@ -354,6 +355,8 @@ class SharedController:
         self._plan = result.plan
         diag.update({"alpha_v": A[0], "alpha_omega": A[1], "mpc_rows": float(result.rows), "mpc_slack": result.slack,
                      "solve_us": result.solve_time * 1e6})
+        # the stick feels the correction the plan applies, as in the other modes
+        diag.setdefault("share", float(np.max(A)))
         return result.u, A, zero, diag
 
     def _corridor_features(self, obs: Observation, dt: float, faults: list[str]) -> CorridorFeatures | None:

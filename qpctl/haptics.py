@@ -10,6 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .checks import non_negative, positive
+
 Array = NDArray[np.float64]
 
 
@@ -39,9 +41,9 @@ class ForceParams:
     stick_stiffness: float = 25.0  # N per unit deflection that hand and stick resist with
 
     def __post_init__(self) -> None:
-        if len(self.u_scale) != 2 or min(self.u_scale) <= 0:
+        if len(self.u_scale) != 2 or not positive(self.u_scale):
             raise ValueError("force.u_scale: two positive numbers (v, omega at full deflection)")
-        if min(self.alpha_F, self.f_max, self.cap, self.stick_stiffness) < 0:
+        if not non_negative(self.alpha_F, self.f_max, self.cap, self.stick_stiffness):
             raise ValueError("force: alpha_F, f_max, cap and stick_stiffness must not be negative")
 
 

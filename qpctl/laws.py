@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from .checks import non_negative, positive
 from .features.corridor import CorridorFeatures, corridor_jacobian
 from .features.doorpost import DoorpostFeature
 from .activation import group_bearing_activation, group_distance_activation, ramp
@@ -110,7 +111,7 @@ class DoorwayLawParams:
     switch_band: float = 0.1
 
     def __post_init__(self) -> None:
-        if min(self.m, self.k, self.switch_band) <= 0 or min(self.switch_offset, self.min_radius) < 0:
+        if not (positive(self.m, self.k, self.switch_band) and non_negative(self.switch_offset, self.min_radius)):
             raise ValueError("doorway_law: m, k and switch_band must be positive, switch_offset and min_radius >= 0")
 
 
@@ -288,7 +289,7 @@ class GroupStackParams:
     ramp_floor: bool = True
 
     def __post_init__(self) -> None:
-        if self.lam <= 0 or self.fov <= 0 or self.damping < 0:
+        if not (positive(self.lam, self.fov) and non_negative(self.damping)):
             raise ValueError("group_stack: lam and fov must be positive, damping non-negative")
 
     @property
@@ -324,7 +325,8 @@ class GroupOrbitParams:
     omega_max: float = 1.0
 
     def __post_init__(self) -> None:
-        if min(self.lam, self.k_beta, self.k_heading, self.nu, self.v_max, self.omega_max) <= 0 or self.v_back < 0:
+        if not (positive(self.lam, self.k_beta, self.k_heading, self.nu, self.v_max, self.omega_max)
+                and non_negative(self.v_back)):
             raise ValueError("group_orbit: gains, nu, v_max and omega_max must be positive, v_back >= 0")
 
 
@@ -478,7 +480,7 @@ class SocialConstraintParams:
     gamma: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.intimate < 0 or self.margin < 0 or self.gamma <= 0:
+        if not (non_negative(self.intimate, self.margin) and positive(self.gamma)):
             raise ValueError("social constraints: intimate and margin >= 0, gamma > 0")
 
 

@@ -43,6 +43,7 @@ import numpy as np
 import qpsolvers
 from numpy.typing import NDArray
 
+from .checks import non_negative, positive
 from .clearance import pose_from_features
 from .features.corridor import CorridorFeatures
 from .frames import Mount
@@ -74,9 +75,9 @@ class MPCParams:
     def __post_init__(self) -> None:
         if self.horizon < 10:
             raise ValueError(f"mpc.horizon: need at least 10 steps, got {self.horizon}")
-        if min(self.track) <= 0 or min(self.rate) < 0:
+        if not (positive(self.track) and non_negative(self.rate)):
             raise ValueError("mpc: track weights must be positive, rate weights non-negative")
-        if self.slack_l1 <= 0 or self.slack_l2 <= 0 or self.d_safe < 0:
+        if not (positive(self.slack_l1, self.slack_l2) and non_negative(self.d_safe)):
             raise ValueError("mpc: slack weights must be positive, d_safe non-negative")
         if self.discs < 1 or self.max_points < 0:
             raise ValueError("mpc: need discs >= 1 and max_points >= 0")

@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planners.social_costs.personal_space import PersonalSpace
+from qpctl.checks import non_negative, positive
 from qpctl.fformation import BODY_RADIUS, FFormation, MeetingPoint, fformation, meeting_point
 from qpctl.features.group import GroupFeatures, group_features
 from qpctl.frames import Mount
@@ -59,7 +60,7 @@ class Walker:
         self._lengths = np.hypot(seg[:, 0], seg[:, 1])
         if np.any(self._lengths <= 0):
             raise ValueError("a walker's path has repeated points")
-        if self.speed < 0 or self.stop_distance < 0 or self.decel <= 0:
+        if not (non_negative(self.speed, self.stop_distance) and positive(self.decel)):
             raise ValueError("walker: speed and stop_distance must be >= 0, decel > 0")
         self._cum = np.concatenate([[0.0], np.cumsum(self._lengths)])
         if self.v is None:

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .geometry import footprint_world
-from .runner import COLUMNS, Run
+from .runner import COLUMNS, GROUP_COLUMNS, Run
 
 
 def _atomic_write(path: Path, write) -> None:
@@ -37,12 +37,14 @@ def write_result(run: Run, out: Path) -> None:
 
 
 def write_trajectory(run: Run, out: Path) -> None:
+    columns = list(COLUMNS) + [c for c in GROUP_COLUMNS if c in run.rows]
+
     def write(fh):
         w = csv.writer(fh)
-        w.writerow(COLUMNS)
+        w.writerow(columns)
         n = len(run.rows["t"])
         for i in range(n):
-            w.writerow([_fmt(run.rows[c][i]) for c in COLUMNS])
+            w.writerow([_fmt(run.rows[c][i]) for c in columns])
 
     _atomic_write(out / "trajectory.csv", write)
 

@@ -37,6 +37,11 @@ COLUMNS = (
     "v_blend,omega_blend,x_f,theta_m,h_xf,h_theta_m,phi_d,phi_error,r,phi_star,alpha,alpha_I,alpha_L,"
     "circular,r_true,f_x,f_y,clearance,door_clearance,clamped,bound_violation,step_us,qp_us,faults"
 ).split(",")
+# group_joining runs add the scene's measures of each tick (sim.humans.GroupScene.record)
+GROUP_COLUMNS = (
+    "meeting_error,facing_error,z_error,x_error,l_error,in_view,members_in_view,people_distance,"
+    "intimate_distance,o_space_clearance,encroaching"
+).split(",")
 
 
 @dataclass(frozen=True)
@@ -225,6 +230,7 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
     through = crossed and (scn.mode == "autonomous" or _beyond(setup.door, pose) >= THROUGH_DEPTH)
     result = summarise(setup, arrays, goal, through)
     if scene is not None:
+        arrays.update({c: np.asarray(scene.rows[c], dtype=float) for c in GROUP_COLUMNS})
         group = scene.metrics()
         result["metrics"]["collisions"] += group["people_collisions"]
         result["metrics"]["reached_goal"] = group["joined"]  # the goal of group_joining: the meeting pose

@@ -509,9 +509,10 @@ def test_config_rejects_a_mode_of_another_task():
         replace(ControllerConfig(), dt=0.0)
 
 
-def test_force_is_reported_along_the_applied_correction():
+@pytest.mark.parametrize("mode", ["analytic", "qp_interval", "qp", "qp_mpc"])
+def test_force_is_reported_along_the_applied_correction(mode):
     # under assistance the reported force is non-zero, capped, and along u - v_op
-    cfg = ControllerConfig(force=ForceParams())
+    cfg = ControllerConfig(mode=mode, force=ForceParams())
     ctrl = SharedController(cfg)
     for k in range(40):
         cmd = ctrl.step(obs(k * cfg.dt, [0.5, 0.3], corridor=ACTIVE))

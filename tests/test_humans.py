@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+
 import numpy as np
 import pytest
 
@@ -11,7 +13,8 @@ from qpctl.robot import Footprint
 from sim.config import CONFIGS, ConfigError, load_scenario, validate, Scenario
 from sim.geometry import footprint_world
 from sim.humans import Crowd, Group, Walker, footprint_distance, observe_group, starts_around, visible
-from sim.runner import run_variant
+from sim.report import write_trajectory
+from sim.runner import GROUP_COLUMNS, run_variant
 
 LASER = Mount(l=0.8, w=0.0, h=0.35, theta=0.0, fov=np.deg2rad(240.0))
 FP = Footprint()
@@ -106,12 +109,19 @@ def test_bad_people_spec_is_a_config_error():
         validate(Scenario, {"name": "x", "task": "group_joining", "mode": "autonomous"}, "s")
 
 
-def test_asc_run_joins_the_pair():
-    r = run_variant(CONFIGS / "scenarios" / "group_pair.yaml").result
-    m = r["metrics"]
+def test_asc_run_joins_the_pair(tmp_path):
+    run = run_variant(CONFIGS / "scenarios" / "group_pair.yaml")
+    m = run.result["metrics"]
     assert m["joined"] and m["reached_goal"] and m["meeting_error"] < 0.1 and m["facing_error_deg"] < 5
     assert m["o_space_entries"] == 0 and m["collisions"] == 0 and m["in_view_after_turn"]
     assert m["min_distance_people"] > 0.5
+    # the trajectory carries the joining measures of every tick; its last row is the result's
+    write_trajectory(run, tmp_path)
+    rows = list(csv.DictReader((tmp_path / "trajectory.csv").read_text().splitlines()))
+    assert len(rows) == len(run.rows["t"]) and set(GROUP_COLUMNS) <= set(rows[0])
+    assert float(rows[-1]["meeting_error"]) == pytest.approx(m["meeting_error"], abs=1e-6)
+    assert float(rows[-1]["facing_error"]) == pytest.approx(np.deg2rad(m["facing_error_deg"]), abs=1e-6)
+    assert min(float(r["o_space_clearance"]) for r in rows) == pytest.approx(m["min_o_space_clearance"], abs=1e-6)
 
 
 def test_qp_form_keeps_walkers_out_of_the_intimate_zone():

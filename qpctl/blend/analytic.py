@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from ..activation import assistance_level, danger_activation, intention_confidence, translational_assistance
 from ..inverse import continuous_pinv
+from ..checks import non_negative
 
 Array = NDArray[np.float64]
 
@@ -75,7 +76,7 @@ class DoorwayAssistParams:
     g: float = 2.0
 
     def __post_init__(self) -> None:
-        if not (0 <= self.r_u < self.r_s) or self.g < 0:
+        if not (0 <= self.r_u < self.r_s) or not non_negative(self.g):
             raise ValueError("doorway_assist: need 0 <= r_u < r_s and g >= 0")
 
 

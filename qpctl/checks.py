@@ -1,0 +1,28 @@
+"""Parameter checks that NaN cannot pass.
+
+``x <= 0`` is False for NaN, so a check written that way lets a NaN parameter through when a
+dataclass is built in code (configs refuse NaN at load, code does not); ``not x > 0`` is True
+for it. Python's ``min`` is no help either: ``min(nan, 1.0)`` is nan but ``min(1.0, nan)`` is 1.0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+def positive(*values: float | Iterable[float]) -> bool:
+    """Whether every value (or every element of an iterable value) is > 0 (False for NaN)."""
+    return all(v > 0 for v in _flat(values))
+
+
+def non_negative(*values: float | Iterable[float]) -> bool:
+    """Whether every value (or every element of an iterable value) is >= 0 (False for NaN)."""
+    return all(v >= 0 for v in _flat(values))
+
+
+def _flat(values):
+    for v in values:
+        if isinstance(v, Iterable):
+            yield from v
+        else:
+            yield v
