@@ -97,7 +97,8 @@ class _Stack:
     names: tuple[tuple[str, ...], ...]
 
     @classmethod
-    def of(cls, levels: Sequence[Sequence[Task]]) -> _Stack:
+    def of(cls, levels: Sequence[Sequence[Task]]) -> _Stack | None:
+        """The stack of ``levels`` (read once: any iterable of task lists), None without rows."""
         tasks, starts, names, rows = [], [], [], 0
         for lv in levels:
             k = sum(t.A.shape[0] for t in lv)
@@ -106,6 +107,8 @@ class _Stack:
                 starts.append(rows)
                 names.append(tuple(t.name for t in lv))
                 rows += k
+        if not tasks:
+            return None
         if len(tasks) == 1:
             t = tasks[0]
             return cls(t.A, t.lower, t.upper, t.weights, np.array(starts), tuple(names))
@@ -153,7 +156,7 @@ def _solve(P, q, G, h, solver: str, initvals) -> Array:
         return _quadprog(P, q, G, h)
     problem = qpsolvers.Problem(P, q, G, h)
     kwargs = dict(_SOLVER_OPTIONS.get(solver, {}))
-    if initvals is not None and solver in ("osqp", "proxqp"):
+    if initvals is not None and solver in ("osqp", "proxqp", "daqp"):  # quadprog and clarabel have none
         kwargs["initvals"] = initvals
     if solver in ("daqp", "proxqp"):
         sol = qpsolvers.solve_problem(problem, solver=solver, **kwargs)
@@ -281,10 +284,10 @@ def solve_hqp(
     the fallback point) are substituted before solving. The returned u is always inside the
     box: on a solver failure it is the box point nearest the origin, or the last level's
     solution, and ``status`` says what failed (the controller then falls back to its safe
-    command). ``trace``, when given, receives (P, q, G, h, solved) for every level: the problem
-    of each solver call (solved True), and the problem a plain cascade would solve at each
-    level the shortcuts below skip (False), so that a benchmark can time the bare solves of
-    the very same problems.
+    command). ``trace``, when given, receives (P, q, G, h, solved) for each level the cascade
+    reaches: the problem of each solver call (solved True), and the problem a plain cascade
+    would solve at a level the second shortcut below skips (False), so that a benchmark can
+    time the bare solves of the very same problems (the first shortcut records nothing).
 
     Two exact shortcuts skip solver calls. The last level's own optimum in the box, when it is
     per-component tracking and meets every higher row, is the lexicographic optimum. And a
@@ -296,9 +299,9 @@ def solve_hqp(
         raise ValueError(f"solver {solver!r} is not one of {', '.join(SOLVERS)}")
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     u = np.minimum(np.maximum(0.0, lo), hi)
-    if not any(t.rows for lv in levels for t in lv):
-        return HQPResult(u, (), "optimal", 0.0)
     stack = _Stack.of(levels)
+    if stack is None:
+        return HQPResult(u, (), "optimal", 0.0)
     last = len(stack.starts) - 1
     upper_rows = stack.bounds(last)[0]  # the rows above the last level
     has_eq = np.logical_or.reduceat(stack.lower == stack.upper, stack.starts)
@@ -338,14 +341,15 @@ def solve_hqp(
         if p < last and not has_eq[p] and not w_u[s:e].any():
             primal.append(_NO_PRIMAL)
             if trace is not None:  # what a plain cascade would solve here, for the benchmarks' floor
-                above = (held_G, held_h) if unheld is None else _hold(*rows(unheld, s), None, held_G, held_h)
+                above = (held_G, held_h) if unheld is None else _hold(*rows(unheld, s), stack.rho[unheld:s], None,
+                                                                      held_G, held_h)
                 rho = stack.rho[s:e]
                 trace.append(_level_problem(*rows(s, e), rho / rho.max(), *above, lo_f, hi_f, regularisation)[:4]
                              + (False,))
             unheld = s if unheld is None else unheld
             continue
         if unheld is not None:  # held together: one call for consecutive met levels
-            held_G, held_h = _hold(*rows(unheld, s), None, held_G, held_h)
+            held_G, held_h = _hold(*rows(unheld, s), stack.rho[unheld:s], None, held_G, held_h)
             unheld = None
         A, l_, h_ = rows(s, e)
         rho = stack.rho[s:e]
@@ -385,24 +389,29 @@ def solve_hqp(
             break
         slack = w_u[s:e]
         best[p] = float(np.sqrt(rho @ (slack * slack)))
-        held_G, held_h = _hold(A, l_, h_, slack, held_G, held_h)
+        held_G, held_h = _hold(A, l_, h_, rho, slack, held_G, held_h)
     return HQPResult(u, stack.results(w_u), "optimal", spent, tuple(primal), truncated_at=truncated)
 
 
-def _hold(A, l_, h_, slack, held_G, held_h) -> tuple[Array, Array]:
+def _hold(A, l_, h_, rho, slack, held_G, held_h) -> tuple[Array, Array]:
     """The held rows with this level added at its optimum: each bound relaxed by the slack it
     needed, no more (plus the solvers' accuracy); ``slack`` None for a level met exactly. A row
     that does not touch the free components constrains nothing; rows are scaled to unit norm,
-    which keeps a tiny row from making the next problem badly conditioned."""
+    which keeps a tiny row from making the next problem badly conditioned.
+
+    The absolute tolerance of row i shrinks with its weight rho_i among the k rows: the rows
+    moving by all of it cost the level at most PRIORITY_ABS / 2 of residual, so a heavily
+    weighted level cannot reject every level below it for a move the holds allow."""
     norm = np.sqrt(np.einsum("ij,ij->i", A, A))
     live = norm > 1e-12
     if not live.all():
-        A, l_, h_, norm = A[live], l_[live], h_[live], norm[live]
+        A, l_, h_, rho, norm = A[live], l_[live], h_[live], rho[live], norm[live]
         slack = None if slack is None else slack[live]
+    tol = SLACK_ABS_TOL * np.minimum(1.0, 0.5 * PRIORITY_ABS / (SLACK_ABS_TOL * np.sqrt(rho * max(rho.size, 1))))
     if slack is None:
-        tol, below, above = SLACK_ABS_TOL, 0.0, 0.0
+        below = above = 0.0
     else:
-        tol = SLACK_ABS_TOL + SLACK_REL_TOL * np.abs(slack)
+        tol = tol + SLACK_REL_TOL * np.abs(slack)
         below, above = np.minimum(slack, 0.0), np.maximum(slack, 0.0)
     upper, lower = (h_ + above + tol) / norm, (l_ + below - tol) / norm
     A = A / norm[:, None]

@@ -72,7 +72,7 @@ def _row_vector(x: ArrayLike, k: int) -> Array:
     v = np.array(x, dtype=float, ndmin=1)
     if v.shape == (k,):
         return v
-    return np.full(k, v[0]) if v.size == 1 else v.reshape(k)
+    return np.full(k, v.flat[0]) if v.size == 1 else v.reshape(k)
 
 
 def equality(name: str, A: ArrayLike, b: ArrayLike, weights: ArrayLike | None = None, gain: float = 1.0) -> Task:

@@ -56,9 +56,9 @@ GCFF_PUBLISHED_NOTE = (
 
 # Values found by the grid search on the tuning frames (printed by a tuning run).
 TUNED: dict[str, GroupingParams] = {
-    "cocktail_party": GroupingParams(stride=0.5, mdl=2.5, vis_weight=0.5, face_weight=0.0),
-    "salsa_ps_body": GroupingParams(stride=0.6, mdl=3.0, vis_weight=0.5, face_weight=0.0),
-    "salsa_ps_head": GroupingParams(stride=0.7, mdl=2.5, vis_weight=0.5, face_weight=0.0),
+    "cocktail_party": GroupingParams(stride=0.5, mdl=3.0, vis_weight=0.5, face_weight=0.5),
+    "salsa_ps_body": GroupingParams(stride=0.5, mdl=4.0, vis_weight=0.5, face_weight=0.5),
+    "salsa_ps_head": GroupingParams(stride=0.6, mdl=2.5, vis_weight=0.0, face_weight=0.5),
 }
 GCFF_TUNED: dict[str, dict[str, float]] = {
     "cocktail_party": {"stride": 0.6, "mdl": 2.5},
@@ -66,13 +66,16 @@ GCFF_TUNED: dict[str, dict[str, float]] = {
     "salsa_ps_head": {"stride": 0.8, "mdl": 3.0},
 }
 
+# stride and M on the same values for both methods; ours also has the visibility and facing
+# weights (strides of 0.3 and 0.4 were tried too: they never won on the tuning frames, and
+# they lower GCFF's held-out F1 on Cocktail Party)
 GRID = {
     "stride": (0.5, 0.6, 0.7, 0.8, 0.9),
-    "mdl": (1.5, 2.0, 2.5, 3.0, 4.0),
-    "vis_weight": (0.0, 0.5, 1.0),
-    "face_weight": (0.0, 1.0),
+    "mdl": (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0),
+    "vis_weight": (0.0, 0.25, 0.5, 1.0, 2.0),
+    "face_weight": (0.0, 0.5, 1.0),
 }
-GCFF_GRID = {"stride": GRID["stride"], "mdl": (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0)}
+GCFF_GRID = {"stride": GRID["stride"], "mdl": GRID["mdl"]}
 
 
 @dataclass(frozen=True)

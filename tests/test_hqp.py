@@ -213,3 +213,31 @@ def test_feature_task_builders():
     dm = Mount(l=0.0, w=-0.32, h=0.5, theta=-0.88)
     dt_ = doorpost_task(d, dm, 2.0, 0.1)
     assert np.allclose(dt_.A, doorpost_jacobian(d, dm)[:1]) and dt_.lower[0] == pytest.approx(-2.0 * 0.3)
+
+
+@pytest.mark.parametrize("solver", ["daqp", "osqp", "proxqp"])
+def test_a_warm_start_changes_the_start_only(solver):
+    # a row that neither the box point nearest 0 nor the user meets: both levels are solved
+    levels = [[interval("row", [[1.0, 1.0]], 0.5, 0.6)], [track("user", [1.0, 0.4])]]
+    lo, hi = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+    cold = solve_hqp(levels, lo, hi, solver)
+    assert [w.size for w in cold.warm] == [3, 2]  # level 1: u and the row's slack; level 2: u
+    warm = solve_hqp(levels, lo, hi, solver, warm=cold.warm)
+    np.testing.assert_allclose(warm.u, cold.u, atol=1e-7)
+    np.testing.assert_allclose(warm.u, [0.6, 0.0], atol=1e-7)  # the user projected on the row's upper side
+
+
+@pytest.mark.parametrize("weight", [1.0, 30.0, 1e4])
+def test_a_heavily_weighted_level_still_lets_the_next_one_press_on_it(weight):
+    # the holds let a row move by the solvers' accuracy; weighted, that move must stay inside
+    # the priority guarantee, or the level below is rejected and the user gets (0, 0)
+    levels = [[interval("limit", [[1.0, 0.0]], -np.inf, 0.5, weight)], [track("user", [1.0, 0.0])]]
+    np.testing.assert_allclose(solve_hqp(levels, [-1.0, -1.0], [1.0, 1.0]).u, [0.5, 0.0], atol=1e-9)
+
+
+def test_levels_may_come_as_any_iterable():
+    levels = [[interval("limit", [[1.0, 0.0]], -np.inf, 0.1)], [track("user", [0.3, 0.2])]]
+    from_list = solve_hqp(levels, [-1.0, -1.0], [1.0, 1.0])
+    from_iterator = solve_hqp(iter(levels), [-1.0, -1.0], [1.0, 1.0])
+    np.testing.assert_allclose(from_iterator.u, [0.1, 0.2], atol=1e-9)
+    np.testing.assert_array_equal(from_iterator.u, from_list.u)
