@@ -8,10 +8,13 @@ solver table. Prints one JSON object; every figure comes from this one run.
   against the time its solver calls take through qpsolvers, and against one call per level.
 - ``solvers``: the hierarchies that qp_interval builds on the same runs, solved by each solver
   of qpctl.hqp: median time and the largest violation of level 0 and of the held levels.
+- ``scaling``: solve_hqp over its bare solves on random hierarchies of 2 and 7 commands with
+  8 to 128 rows: the overhead is about constant, so the ratio falls as the solves grow.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import time
 import warnings
@@ -134,6 +137,37 @@ def guideline_overhead(config, robot, obs) -> dict:
                 float(np.median(step[per_tick])) / med["every"], 3)}
 
 
+def scaling(rng: np.random.Generator, cases: int = 200) -> dict:
+    """How the cascade's overhead over its bare solves shrinks as problems grow: random
+    hierarchies of m commands (2: a wheelchair; 7: an arm's joint velocities), a level of k
+    distance-like rows that the command 0 does not meet (so that it needs a solve), and a
+    tracking level below, in a box; solve_hqp against the bare calls it makes."""
+    out = {}
+    for m, k in itertools.product((2, 7), (8, 32, 128)):
+        hqp, bare = [], []
+        for _ in range(cases):
+            G = rng.normal(size=(k, m))
+            b = rng.uniform(-1.0, 0.3, k)  # some rows ask for motion away from 0
+            levels = [[interval("rows", G, b, np.inf)], [track("user", rng.uniform(-1, 1, m))]]
+            lo, hi = -np.ones(m), np.ones(m)
+            trace: list = []
+            solve_hqp(levels, lo, hi, trace=trace)
+            t0 = time.perf_counter_ns()
+            solve_hqp(levels, lo, hi)
+            hqp.append(time.perf_counter_ns() - t0)
+            t = 0
+            for P, q, Gq, h, solved in trace:
+                if solved:
+                    t0 = time.perf_counter_ns()
+                    qpsolvers.solve_qp(P, q, Gq, h, solver="quadprog")
+                    t += time.perf_counter_ns() - t0
+            bare.append(t)
+        hqp_us, bare_us = np.median(hqp) / 1e3, np.median(bare) / 1e3
+        out[f"m={m},rows={k}"] = {"solve_hqp_us": round(float(hqp_us), 1), "bare_us": round(float(bare_us), 1),
+                                  "ratio": round(float(hqp_us / bare_us), 3)}
+    return out
+
+
 def main() -> None:
     warnings.simplefilter("ignore")  # qpsolvers' sparse-conversion notes for osqp and clarabel
     setup, obs = observations("assisted_corridor_drift", "assisted_corridor_jerky")
@@ -147,6 +181,7 @@ def main() -> None:
         "ratio_median": {m: round(float(np.median(steps[m]) / base), 3) for m in ("qp_projection", "qp_interval")},
         "qp_mode_vs_bare_solves": guideline_overhead(replace(cfg, mode="qp"), setup.robot, obs),
         "solvers": solver_table(hierarchies(setup, obs)),
+        "scaling": scaling(np.random.default_rng(0)),
     }))
 
 
