@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import qpsolvers
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -241,3 +242,81 @@ def test_levels_may_come_as_any_iterable():
     from_iterator = solve_hqp(iter(levels), [-1.0, -1.0], [1.0, 1.0])
     np.testing.assert_allclose(from_iterator.u, [0.1, 0.2], atol=1e-9)
     np.testing.assert_array_equal(from_iterator.u, from_list.u)
+
+
+def plain_cascade(levels, lo, hi):
+    """An independent reference with no shortcut: every level solved over (u, w) with a slack
+    for every row (equalities too), by quadprog through qpsolvers (clarabel where quadprog
+    refuses), each level's rows then held at their optimal slack (plus 1e-10); returns each
+    level's residual at the end."""
+    m = lo.size
+    held_G, held_h = np.zeros((0, m)), np.zeros(0)
+    u = np.clip(0.0, lo, hi)
+    for lv in levels:
+        A = np.vstack([t.A for t in lv])
+        lower, upper = np.concatenate([t.lower for t in lv]), np.concatenate([t.upper for t in lv])
+        rho = np.concatenate([t.weights for t in lv])
+        k = A.shape[0]
+        P = np.diag(np.concatenate([np.full(m, 1e-9), rho / rho.max()]))
+        box = np.hstack([np.eye(m), np.zeros((m, k))])
+        pinned = hi - lo <= 1e-12  # a collapsed box: an equality, not two opposite rows
+        rows = [np.hstack([A, -np.eye(k)]), np.hstack([-A, np.eye(k)]), np.hstack([held_G, np.zeros((len(held_h), k))]),
+                box[~pinned], -box[~pinned]]
+        G, h = np.vstack(rows), np.concatenate([upper, -lower, held_h, hi[~pinned], -lo[~pinned]])
+        finite = np.isfinite(h)
+        problem = (P, np.zeros(m + k), G[finite], h[finite], box[pinned], lo[pinned])
+        x = qpsolvers.solve_qp(*problem, solver="quadprog")
+        if x is None:  # a degenerate vertex: the interior-point solver gets a try
+            x = qpsolvers.solve_qp(*problem, solver="clarabel", tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10,
+                                   verbose=False)
+        if x is None:  # the holds leave a sliver no solver takes: the higher levels' command stays
+            break
+        u = np.clip(x[:m], lo, hi)
+        y = A @ u
+        w = y - np.clip(y, lower, upper)
+        up, dn = upper + np.maximum(w, 0.0) + 1e-10, lower + np.minimum(w, 0.0) - 1e-10
+        up[~A.any(axis=1)] = dn[~A.any(axis=1)] = np.nan  # a zero row holds nothing
+        held_G = np.vstack([held_G, A[np.isfinite(up)], -A[np.isfinite(dn)]])
+        held_h = np.concatenate([held_h, up[np.isfinite(up)], -dn[np.isfinite(dn)]])
+    return residuals(levels, u)
+
+
+# coefficients 0 or at least 0.05 in size: a row of norm ~1e-9 is met by any command within
+# the holds' tolerance, and which of those commands a cascade keeps is the tolerance's choice
+# (both are within the priority guarantee), not something two implementations must share
+clear_coef = st.one_of(st.just(0.0), st.floats(0.05, 3.0), st.floats(-3.0, -0.05))
+
+
+@st.composite
+def clear_hierarchies(draw):
+    n = draw(st.integers(1, 3))
+    out = []
+    for p in range(n):
+        level = []
+        for i in range(draw(st.integers(1, 2))):
+            k = draw(st.integers(1, 3))
+            A = np.array([[draw(clear_coef), draw(clear_coef)] for _ in range(k)])
+            b = np.array([draw(val) for _ in range(k)])
+            w = np.array([draw(st.floats(0.1, 10.0)) for _ in range(k)])
+            kind = draw(st.sampled_from(["equality", "interval", "lower"]))
+            width = np.array([draw(st.floats(0.0, 1.0)) for _ in range(k)])
+            level.append(equality(f"l{p}t{i}", A, b, w) if kind == "equality" else
+                         interval(f"l{p}t{i}", A, b, np.inf, w) if kind == "lower" else
+                         interval(f"l{p}t{i}", A, b - width, b + width, w))
+        out.append(level)
+    return out
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")  # the reference's clarabel fallback: sparse conversion notes
+@settings(deadline=None, max_examples=300)
+@given(box=boxes(), levels=clear_hierarchies())
+def test_the_shortcuts_give_the_plain_cascades_optimum(box, levels):
+    """Levels met as they come, the separable last level and the stacked checks against a
+    plain cascade written independently: lexicographically, never worse."""
+    lo, hi = box
+    ours, ref = residuals(levels, solve_hqp(levels, lo, hi).u), plain_cascade(levels, lo, hi)
+    for a, b in zip(ours, ref):
+        tol = 1e-6 + 1e-5 * b
+        assert a <= b + tol
+        if a < b - tol:
+            break  # better than the reference at a higher level: the rest may differ
