@@ -34,9 +34,9 @@ def boxes(draw):
 
 
 @st.composite
-def tasks(draw, name="t"):
+def tasks(draw, name="t", coefficients=coef):
     k = draw(st.integers(1, 3))
-    A = np.array([[draw(coef), draw(coef)] for _ in range(k)])
+    A = np.array([[draw(coefficients), draw(coefficients)] for _ in range(k)])
     kind = draw(st.sampled_from(["equality", "interval", "lower"]))
     b = np.array([draw(val) for _ in range(k)])
     w = np.array([draw(st.floats(0.1, 10.0)) for _ in range(k)])
@@ -49,9 +49,9 @@ def tasks(draw, name="t"):
 
 
 @st.composite
-def hierarchies(draw):
+def hierarchies(draw, coefficients=coef):
     n = draw(st.integers(1, 3))
-    return [[draw(tasks(f"l{p}t{i}")) for i in range(draw(st.integers(1, 2)))] for p in range(n)]
+    return [[draw(tasks(f"l{p}t{i}", coefficients)) for i in range(draw(st.integers(1, 2)))] for p in range(n)]
 
 
 def residuals(levels, u):
@@ -287,29 +287,9 @@ def plain_cascade(levels, lo, hi):
 clear_coef = st.one_of(st.just(0.0), st.floats(0.05, 3.0), st.floats(-3.0, -0.05))
 
 
-@st.composite
-def clear_hierarchies(draw):
-    n = draw(st.integers(1, 3))
-    out = []
-    for p in range(n):
-        level = []
-        for i in range(draw(st.integers(1, 2))):
-            k = draw(st.integers(1, 3))
-            A = np.array([[draw(clear_coef), draw(clear_coef)] for _ in range(k)])
-            b = np.array([draw(val) for _ in range(k)])
-            w = np.array([draw(st.floats(0.1, 10.0)) for _ in range(k)])
-            kind = draw(st.sampled_from(["equality", "interval", "lower"]))
-            width = np.array([draw(st.floats(0.0, 1.0)) for _ in range(k)])
-            level.append(equality(f"l{p}t{i}", A, b, w) if kind == "equality" else
-                         interval(f"l{p}t{i}", A, b, np.inf, w) if kind == "lower" else
-                         interval(f"l{p}t{i}", A, b - width, b + width, w))
-        out.append(level)
-    return out
-
-
 @pytest.mark.filterwarnings("ignore::UserWarning")  # the reference's clarabel fallback: sparse conversion notes
 @settings(deadline=None, max_examples=300)
-@given(box=boxes(), levels=clear_hierarchies())
+@given(box=boxes(), levels=hierarchies(clear_coef))
 def test_the_shortcuts_give_the_plain_cascades_optimum(box, levels):
     """Levels met as they come, the separable last level and the stacked checks against a
     plain cascade written independently: lexicographically, never worse."""
