@@ -10,7 +10,6 @@ not seen fades its task out (over ``fade_time``) with a fault, without stopping 
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -82,6 +81,11 @@ class Interval:
     lower_safe: float
     upper_safe: float
     upper: float
+
+    def __post_init__(self) -> None:
+        # refused here, not at the first tick inside the loop (NaN fails every comparison)
+        if not self.lower < self.lower_safe <= self.upper_safe < self.upper:
+            raise ValueError(f"interval: need lower < lower_safe <= upper_safe < upper, got {self}")
 
     def activation(self, x: float) -> float:
         return float(interval_activation(x, self.lower, self.lower_safe, self.upper_safe, self.upper))

@@ -58,7 +58,7 @@ class CorridorLawGains:
     x_f_max: float = 0.5
 
     def __post_init__(self) -> None:
-        if min(self.lam, self.k_theta, self.x_f_max) <= 0:
+        if not positive(self.lam, self.k_theta, self.x_f_max):
             raise ValueError("corridor_law: lam, k_theta and x_f_max must be positive")
 
 

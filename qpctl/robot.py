@@ -8,6 +8,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from .checks import positive
 from .frames import wrap_angle
 
 Array = NDArray[np.float64]
@@ -26,10 +27,12 @@ class Limits:
             object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
         if not (self.u_min.shape == self.u_max.shape == self.du_max.shape):
             raise ValueError("limits: u_min, u_max and du_max must have the same shape")
-        if np.any(self.u_min > self.u_max):
+        if not (np.isfinite(self.u_min).all() and np.isfinite(self.u_max).all()):
+            raise ValueError("limits: u_min and u_max must be finite")
+        if not np.all(self.u_min <= self.u_max):
             raise ValueError("limits: u_min must not exceed u_max")
-        if np.any(self.du_max <= 0):
-            raise ValueError("limits: du_max must be positive")
+        if not (positive(self.du_max) and np.isfinite(self.du_max).all()):
+            raise ValueError("limits: du_max must be positive and finite")
 
     def level0_box(self, u_prev: Array, dt: float) -> tuple[Array, Array]:
         """The hard box reachable in one tick: velocity box intersected with the rate box.

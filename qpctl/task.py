@@ -9,7 +9,6 @@ minimises the weighted squared slacks level by level. Builders turn the features
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass, field
 
 import numpy as np

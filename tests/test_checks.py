@@ -9,10 +9,11 @@ import pytest
 from perception.camera import PinholeCamera
 from qpctl.blend.analytic import DoorwayAssistParams
 from qpctl.checks import non_negative, positive
-from qpctl.controller import ControllerConfig, CorridorAssist
+from qpctl.controller import ControllerConfig, CorridorAssist, Interval
 from qpctl.haptics import ForceParams
-from qpctl.laws import DoorwayLawParams, GroupOrbitParams, GroupStackParams, SocialConstraintParams
+from qpctl.laws import CorridorLawGains, DoorwayLawParams, GroupOrbitParams, GroupStackParams, SocialConstraintParams
 from qpctl.mpc import MPCParams
+from qpctl.robot import Limits
 from sim.humans import Walker
 
 NAN = float("nan")
@@ -40,6 +41,10 @@ def test_nan_and_sign_are_refused_in_any_order():
     lambda: DoorwayAssistParams(g=NAN),
     lambda: Walker(np.array([[0.0, 0.0], [1.0, 0.0]]), decel=NAN),
     lambda: PinholeCamera(width=640, height=480, fx=NAN, fy=500.0, cx=320.0, cy=240.0),
+    lambda: Limits(np.array([NAN, -1.0]), np.array([1.0, 1.0]), np.array([0.5, 1.0])),
+    lambda: Limits(np.array([-1.0, -1.0]), np.array([1.0, 1.0]), np.array([0.5, NAN])),
+    lambda: CorridorLawGains(lam=NAN),
+    lambda: Interval(-0.9, NAN, 0.3, 0.9),
 ])
 def test_a_nan_parameter_built_in_code_is_refused(build):
     with pytest.raises(ValueError):
