@@ -396,7 +396,9 @@ def group_joining_stack(f: GroupFeatures, mount: Mount, z_max: float | None,
             return GroupLawOutput(np.array([0.0, -np.copysign(OPEN_LOOP_OMEGA, f.x_h)]), np.zeros(2), e,
                                   "turn_to_group")
         if f.l_h < SINGULAR_L * f.l_star:
-            return GroupLawOutput(np.array([0.0, OPEN_LOOP_OMEGA]), np.zeros(2), e, "singular")
+            # toward the focus point's side, as the turn to the group: away from it, the X_h task
+            # turns the chair back onto the line and the two alternate without end
+            return GroupLawOutput(np.array([0.0, -np.copysign(OPEN_LOOP_OMEGA, f.x_h)]), np.zeros(2), e, "singular")
         if _behind_group(f, mount):
             out = group_orbit(f, mount, GroupOrbitParams(lam=params.lam))
             return GroupLawOutput(out.u, np.zeros(2), e, "around_group", out.diagnostics)

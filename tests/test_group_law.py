@@ -252,10 +252,12 @@ def test_open_loop_moves_for_singular_and_behind_starts():
     """6.5.1: on the pair's line facing them (L_h = 0) the stack turns open loop; 6.4.3: with the
     meeting point behind the group it leaves (6.13) for the orbit until it is in front."""
     f, mp = formation()
-    singular = group_features(np.array([-3.0, 0.0, 0.0]), LASER, f, mp)
-    assert singular.l_h < 1e-9
-    out = group_joining_stack(singular, LASER, None, GroupStackParams())
-    assert out.move == "singular" and out.u[0] == 0.0 and out.u[1] != 0.0
+    for pose in ([-3.0, 0.0, 0.0], [3.0, 0.0, np.pi]):  # on the line from either end
+        singular = group_features(np.array(pose), LASER, f, mp)
+        assert singular.l_h < 1e-9 and abs(singular.x_h) > 0.1
+        out = group_joining_stack(singular, LASER, None, GroupStackParams())
+        assert out.move == "singular" and out.u[0] == 0.0
+        assert out.u[1] * singular.x_h < 0  # it turns toward the focus point's side, as toward the group
     behind = group_features(np.array([0.0, -3.0, np.pi / 2]), LASER, f, mp)
     out = group_joining_stack(behind, LASER, 3.0, GroupStackParams())
     assert out.move == "around_group"
