@@ -25,7 +25,7 @@ import qpsolvers
 
 from qpctl.blend.qp import qp_interval
 from qpctl.features.corridor import corridor_jacobian
-from qpctl.hqp import SOLVERS, solve_hqp
+from qpctl.hqp import SOLVER_OPTIONS, SOLVERS, quiet_stdout, solve_hqp
 from qpctl.task import interval, track
 from qpctl.controller import SharedController
 from replay import observations, stats, step_times
@@ -74,6 +74,51 @@ def solver_table(problems) -> dict:
     return table
 
 
+def guideline_calls(config, robot, obs) -> list:
+    """The arguments of every qp_guideline call in one controller run over ``obs``."""
+    from qpctl import controller
+    from qpctl.blend.qp import qp_guideline
+
+    calls = []
+    controller.qp_guideline = lambda *a, **k: (calls.append((a, k)), qp_guideline(*a, **k))[1]
+    try:
+        ctrl = SharedController(config, robot)
+        for o in obs:
+            ctrl.step(o)
+    finally:
+        controller.qp_guideline = qp_guideline
+    return calls
+
+
+def tick_times(solver: str, a, k) -> tuple[float, float, float, float, int]:
+    """One recorded tick, in microseconds: its QP step (qp_guideline), solve_hqp on its levels,
+    the bare solves of the calls it makes and of one call per level, each timed alone, and the
+    number of calls made (all 0 when the closed form needs none)."""
+    from qpctl.blend.qp import blend_tasks, qp_guideline
+
+    safety, task, v_op, v_r, A, lo, hi, metric = a[:8]
+    levels = [lv for lv in (safety, task) if lv] + [blend_tasks(v_op, v_r, A, metric)]
+    trace: list = []
+    solve_hqp(levels, lo, hi, solver, trace=trace)
+    if not trace:
+        return 0.0, 0.0, 0.0, 0.0, 0
+    t0 = time.perf_counter_ns()
+    qp_guideline(*a, **k)
+    t_mode = time.perf_counter_ns() - t0
+    t0 = time.perf_counter_ns()
+    solve_hqp(levels, lo, hi, solver)
+    t_hqp = time.perf_counter_ns() - t0
+    made = every = 0
+    with quiet_stdout():  # (OSQP's polishing note; the JSON goes to stdout)
+        for P, q, G, h, solved in trace:
+            t0 = time.perf_counter_ns()
+            qpsolvers.solve_qp(P, q, G, h, solver=solver, **SOLVER_OPTIONS.get(solver, {}))
+            dt = time.perf_counter_ns() - t0
+            every += dt
+            made += dt if solved else 0
+    return t_mode / 1e3, t_hqp / 1e3, made / 1e3, every / 1e3, sum(t[4] for t in trace)
+
+
 def guideline_overhead(config, robot, obs) -> dict:
     """The qp mode (8 wall rows, the features, the sharing) against the solver calls under it.
 
@@ -84,41 +129,8 @@ def guideline_overhead(config, robot, obs) -> dict:
     floors: the calls the step makes, and one call per level as a plain cascade makes them
     (the levels that the current command already meets are proved so without a call).
     """
-    from qpctl import controller
-    from qpctl.blend.qp import blend_tasks, qp_guideline
-
-    calls = []
-    controller.qp_guideline = lambda *a, **k: (calls.append((a, k)), qp_guideline(*a, **k))[1]
-    try:
-        ctrl = SharedController(config, robot)
-        for o in obs:
-            ctrl.step(o)
-    finally:
-        controller.qp_guideline = qp_guideline
     step = step_times(config, robot, obs, REPEATS)
-    rows = []
-    for a, k in calls:
-        safety, task, v_op, v_r, A, lo, hi, metric = a[:8]
-        levels = [lv for lv in (safety, task) if lv] + [blend_tasks(v_op, v_r, A, metric)]
-        trace: list = []
-        solve_hqp(levels, lo, hi, config.solver, trace=trace)
-        if not trace:
-            rows.append((0.0, 0.0, 0.0, 0.0, 0))  # the closed form: no solver call
-            continue
-        t0 = time.perf_counter_ns()
-        qp_guideline(*a, **k)
-        t_mode = time.perf_counter_ns() - t0
-        t0 = time.perf_counter_ns()
-        solve_hqp(levels, lo, hi, config.solver)
-        t_hqp = time.perf_counter_ns() - t0
-        made = every = 0
-        for P, q, G, h, solved in trace:
-            t0 = time.perf_counter_ns()
-            qpsolvers.solve_qp(P, q, G, h, solver=config.solver)
-            dt = time.perf_counter_ns() - t0
-            every += dt
-            made += dt if solved else 0
-        rows.append((t_mode / 1e3, t_hqp / 1e3, made / 1e3, every / 1e3, sum(t[4] for t in trace)))
+    rows = [tick_times(config.solver, a, k) for a, k in guideline_calls(config, robot, obs)]
     mode, hqp, made, every, n_calls = np.array(rows).T
     solved = made > 0
     per_tick = np.tile(solved, REPEATS)
@@ -135,6 +147,22 @@ def guideline_overhead(config, robot, obs) -> dict:
             "ratio_solve_hqp_over_one_call_per_level": round(med["hqp"] / med["every"], 3),
             "ratio_controller_step_over_one_call_per_level": round(
                 float(np.median(step[per_tick])) / med["every"], 3)}
+
+
+def overhead_by_solver(config, robot, obs) -> dict:
+    """The qp mode's QP step against the bare solves of the calls it makes, for each solver:
+    the step's own work (median of step minus its bare solves, tick by tick) hardly depends on
+    the solver, so the ratio says how fast the solver is rather than how lean the step is."""
+    out = {}
+    for solver in SOLVERS:
+        cfg = replace(config, solver=solver)
+        rows = np.array([tick_times(solver, a, k) for a, k in guideline_calls(cfg, robot, obs)])
+        rows = rows[rows[:, 2] > 0]
+        mode, made = rows[:, 0], rows[:, 2]
+        out[solver] = {"qp_step_us": round(float(np.median(mode)), 1), "bare_solves_made_us": round(float(np.median(made)), 1),
+                       "step_minus_solves_us": round(float(np.median(mode - made)), 1),
+                       "ratio": round(float(np.median(mode) / np.median(made)), 3), "solver_ticks": int(rows.shape[0])}
+    return out
 
 
 def scaling(rng: np.random.Generator, cases: int = 200) -> dict:
@@ -180,6 +208,7 @@ def main() -> None:
         "step": {m: stats(v) for m, v in steps.items()},
         "ratio_median": {m: round(float(np.median(steps[m]) / base), 3) for m in ("qp_projection", "qp_interval")},
         "qp_mode_vs_bare_solves": guideline_overhead(replace(cfg, mode="qp"), setup.robot, obs),
+        "qp_mode_by_solver": overhead_by_solver(replace(cfg, mode="qp"), setup.robot, obs),
         "solvers": solver_table(hierarchies(setup, obs)),
         "scaling": scaling(np.random.default_rng(0)),
     }))

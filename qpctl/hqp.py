@@ -23,7 +23,7 @@ import os
 import sys
 import time
 import warnings
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -49,7 +49,7 @@ SLACK_REL_TOL = 1e-8
 PRIORITY_ABS = 5e-10
 PRIORITY_REL = 5e-8
 # tightened tolerances: OSQP at its defaults can call an infeasible point solved (osqp#273)
-_SOLVER_OPTIONS = {
+SOLVER_OPTIONS = {
     # DAQP's default primal tolerance (1e-6) lets a held row move by that much
     "daqp": dict(primal_tol=1e-12),
     "osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_iter=20000, verbose=False),
@@ -138,7 +138,7 @@ class _Stack:
 
 
 @contextmanager
-def _quiet_stdout():
+def quiet_stdout():
     """OSQP 1.x prints a polishing note from C whatever its ``verbose``: hide fd 1 meanwhile."""
     sys.stdout.flush()
     saved = os.dup(1)
@@ -155,13 +155,14 @@ def _solve(P, q, G, h, solver: str, initvals) -> Array:
     if solver == "quadprog":
         return _quadprog(P, q, G, h)
     problem = qpsolvers.Problem(P, q, G, h)
-    kwargs = dict(_SOLVER_OPTIONS.get(solver, {}))
+    kwargs = dict(SOLVER_OPTIONS.get(solver, {}))
     if initvals is not None and solver in ("osqp", "proxqp", "daqp"):  # quadprog and clarabel have none
         kwargs["initvals"] = initvals
     if solver in ("daqp", "proxqp"):
         sol = qpsolvers.solve_problem(problem, solver=solver, **kwargs)
     else:
-        with warnings.catch_warnings(), _quiet_stdout():
+        # (the redirection costs about as much as a small solve: only OSQP needs it)
+        with warnings.catch_warnings(), quiet_stdout() if solver == "osqp" else nullcontext():
             # dense matrices are what these problems are; qpsolvers converts them for osqp and
             # clarabel, and says so
             warnings.simplefilter("ignore", SparseConversionWarning)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Optional
 
@@ -14,6 +15,7 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
                   help="Assistive shared control: run scenarios.")
 
 DEFAULT_SCENARIO = CONFIGS / "scenarios" / "assisted_corridor_drift.yaml"
+BENCH = Path(__file__).resolve().parents[1] / "bench"  # in a source checkout, beside the packages
 
 
 def _fail(msg: str) -> None:
@@ -131,6 +133,44 @@ def perceive(
                        f"doorposts={len(row['doorposts'])}")
     if failed:
         raise typer.Exit(2)
+
+
+def _benchmarks() -> list[str]:
+    """The scripts of BENCH that run as a benchmark (the others are their shared helpers)."""
+    return sorted(p.stem for p in BENCH.glob("*.py") if '__name__ == "__main__"' in p.read_text())
+
+
+@app.command()
+def bench(names: Optional[list[str]] = typer.Argument(None, help="benchmarks (bench/NAME.py); all when none")) -> None:
+    """Run the benchmarks of bench/, each in its own process, and print the JSON object each
+    prints, one per line, with one BLAS thread unless OPENBLAS_NUM_THREADS says otherwise.
+    Timings need a quiet machine; the exit status is 1 when a benchmark fails."""
+    import subprocess
+    import sys
+
+    if not BENCH.is_dir():
+        _fail(f"no benchmarks at {BENCH}: asc bench runs from a source checkout")
+    known = _benchmarks()
+    unknown = [n for n in names or [] if n not in known]
+    if unknown:
+        _fail(f"unknown benchmark {unknown[0]!r}: choose from {', '.join(known)}")
+    failed = False
+    for name in names or known:
+        proc = subprocess.run([sys.executable, f"{name}.py"], cwd=BENCH, capture_output=True, text=True,
+                              check=False, env={"OPENBLAS_NUM_THREADS": "1", **os.environ})
+        lines = proc.stdout.strip().splitlines()
+        try:
+            row = json.loads(lines[-1]) if proc.returncode == 0 and lines else None
+        except json.JSONDecodeError:
+            row = None
+        if not isinstance(row, dict):
+            failed = True
+            why = (proc.stderr.strip().splitlines() or ["no JSON object on its last line"])[-1]
+            typer.echo(f"error: benchmark {name} (exit {proc.returncode}): {why}", err=True)
+            continue
+        typer.echo(json.dumps(row))
+    if failed:
+        raise typer.Exit(1)
 
 
 if __name__ == "__main__":

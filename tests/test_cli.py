@@ -233,3 +233,44 @@ def test_bad_mode_option(tmp_path, mode):
     path = write_scenario(tmp_path, scenario_data())
     out = tmp_path / "out"
     assert_user_error(invoke("run", path, "--mode", mode, "--out", out), out, mode)
+
+
+@pytest.fixture
+def bench_dir(tmp_path, monkeypatch):
+    """A bench/ of three scripts: one that prints its JSON object, one that fails, and a helper
+    (no __main__ block) that is not a benchmark."""
+    import sim.cli
+
+    (tmp_path / "ok.py").write_text('import json, os\nif __name__ == "__main__":\n'
+                                    '    print("warming up")\n'
+                                    '    print(json.dumps({"benchmark": "ok", "blas": os.environ["OPENBLAS_NUM_THREADS"]}))\n')
+    (tmp_path / "bad.py").write_text('import sys\nif __name__ == "__main__":\n    print("boom", file=sys.stderr)\n'
+                                     '    sys.exit(3)\n')
+    (tmp_path / "helper.py").write_text("X = 1\n")
+    monkeypatch.setattr(sim.cli, "BENCH", tmp_path)
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    return tmp_path
+
+
+def test_bench_prints_each_benchmarks_json_object_on_one_line(bench_dir):
+    res = invoke("bench", "ok")
+    assert res.exit_code == 0, res.output
+    assert [_strict_json(ln) for ln in res.stdout.splitlines()] == [{"benchmark": "ok", "blas": "1"}]
+
+
+def test_bench_runs_every_benchmark_and_reports_a_failure(bench_dir):
+    res = invoke("bench")
+    assert res.exit_code == 1
+    assert [_strict_json(ln)["benchmark"] for ln in res.stdout.splitlines()] == ["ok"]
+    assert res.stderr.strip() == "error: benchmark bad (exit 3): boom"  # and the helper is not run
+
+
+@pytest.mark.parametrize("where", ["unknown name", "no bench folder"])
+def test_bench_bad_input(bench_dir, monkeypatch, tmp_path, where):
+    import sim.cli
+
+    if where == "no bench folder":
+        monkeypatch.setattr(sim.cli, "BENCH", tmp_path / "missing")
+        assert_user_error(invoke("bench"), tmp_path, "source checkout")
+    else:
+        assert_user_error(invoke("bench", "helper"), tmp_path, "'helper'", "bad, ok")

@@ -24,7 +24,9 @@ def weighted_track(name: str, target: Array, weights: Array) -> Task | None:
     """u_j = target_j with weight w_j, for the components whose weight is not zero (None when
     none is left: a zero weight leaves its slack free, the row would do nothing)."""
     b = np.asarray(target, dtype=float)
-    w = np.broadcast_to(np.asarray(weights, dtype=float), b.shape)
+    w = np.asarray(weights, dtype=float)
+    if w.shape != b.shape:
+        w = np.broadcast_to(w, b.shape)
     keep = w > _ZERO_WEIGHT
     if keep.all():
         return Task(name, np.eye(b.size), b, b, w)
