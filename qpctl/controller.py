@@ -29,7 +29,7 @@ from .features.corridor import CorridorFeatures, corridor_jacobian, desired_thet
 from .features.doorpost import DoorpostFeature, doorpost_points
 from .frames import Mount
 from .blend.qp import qp_doorway, qp_guideline, qp_interval, qp_linear, qp_projection
-from .clearance import disc_clearance, pose_from_features, wall_clearance, wall_clearance_at
+from .clearance import disc_clearance, nearest_obstacles, pose_from_features, wall_clearance, wall_clearance_at
 from .haptics import ForceParams, force_feedback
 from .hqp import DEFAULT_SOLVER, SOLVERS, HQPResult, solve_hqp
 from .task import Task, barrier_constraint, interval
@@ -60,6 +60,7 @@ X_F_AT_INFINITY = 1e3
 WALL_MODES = ("qp", "qp_mpc")  # the modes whose wall rows use the corridor pose
 FEATURE_MARGIN = 0.01  # qp mode: features are kept this far inside their hard limits (x_f, rad)
 INTIMATE_ZONE = 0.45  # m, Hall's intimate distance (5.2)
+OBSTACLE_CELL = 0.05  # m: the laser's remembered obstacle points keep one per cell of this side
 
 TASK_MODES = {
     "corridor_following": ("none", "autonomous", "analytic", "qp", "qp_projection", "qp_interval", "qp_mpc"),
@@ -175,6 +176,7 @@ class Observation:
     confidence: float = 1.0
     group: GroupFeatures | None = None  # group_joining: the group the laser sees (6.4.2)
     people: Array | None = None  # (n, 4) people the laser sees: x, y, vx, vy in the robot frame
+    obstacles: Array | None = None  # (n, 2) the laser's other returns (walls), x, y in F_r (group_joining, qp)
 
 
 @dataclass(frozen=True)
@@ -214,6 +216,7 @@ class SharedController:
         self._corridor_last: CorridorFeatures | None = None
         self._circular: dict[int, bool] = {}
         self._posts: dict[int, Array] = {}  # doorpost -> its point in F_r, seen or remembered
+        self._laser_points = np.zeros((0, 2))  # the laser's obstacle points in F_r, seen or remembered
         self._hold: dict[int, float] = {}
         self._target: int | None = None
         self._last_level: dict[int, float] = {}
@@ -236,10 +239,13 @@ class SharedController:
             dt = self._tick(obs.t)
             # what the chair remembers moves with it on every tick, safe stops included
             self._carry_memories(dt)
-            if not _finite(obs.t, obs.v_op, obs.joystick_t, obs.v_f, obs.v_r, obs.confidence, obs.people):
+            if not _finite(obs.t, obs.v_op, obs.joystick_t, obs.v_f, obs.v_r, obs.confidence, obs.people,
+                           obs.obstacles):
                 return self._safe(dt, "non_finite_input")
             if obs.people is not None and len(obs.people) and np.shape(obs.people)[1:] != (4,):
                 return self._safe(dt, "bad_people_input")  # rows of x, y, vx, vy in F_r
+            if obs.obstacles is not None and len(obs.obstacles) and np.shape(obs.obstacles)[1:] != (2,):
+                return self._safe(dt, "bad_obstacles_input")  # rows of x, y in F_r
             if obs.t - obs.joystick_t > self.config.joystick_timeout:
                 return self._safe(dt, "stale_joystick")
             limits = self.robot.limits
@@ -517,12 +523,14 @@ class SharedController:
 
     def _carry_memories(self, dt: float) -> None:
         """Move what was perceived before by the command sent over the last tick (odometry):
-        the remembered doorposts (F_r), dropped beyond ``obstacle_memory`` m, and the pose in
-        the corridor frame that the wall rows of qp and qp_mpc use."""
-        if not self._posts and self._corridor_pose is None:
+        the remembered doorposts (F_r), dropped beyond ``obstacle_memory`` m, the laser's
+        remembered obstacle points, and the pose in the corridor frame that the wall rows of qp
+        and qp_mpc use."""
+        if not self._posts and self._corridor_pose is None and not len(self._laser_points):
             return
         step = self.robot.integrate(np.zeros(3), self.u_prev, dt)
         c, s = np.cos(step[2]), np.sin(step[2])
+        self._laser_points = (self._laser_points - step[:2]) @ np.array([[c, -s], [s, c]])
         moved = {}
         for ident, p in self._posts.items():
             q = p - step[:2]
@@ -544,6 +552,26 @@ class SharedController:
                 self._posts[f.ident] = point[0]
         points = np.array(list(self._posts.values())).reshape(-1, 2)
         return points[np.argsort(np.hypot(points[:, 0], points[:, 1]))]
+
+    def _remembered_obstacles(self, obs: Observation) -> Array:
+        """The laser's obstacle points in F_r that the group QP keeps clear of: those it returns
+        now, and those it returned before that have left its field of view, moved by odometry
+        (:meth:`_carry_memories`) and kept while within reach: the laser has a blind rear
+        sector, which the chair's back swings into when it turns in place beside a wall. Of
+        these, the nearest per sector (:func:`qpctl.clearance.nearest_obstacles`)."""
+        laser, reach = self.config.group.laser, self.config.group.social.obstacle_reach
+        old = self._laser_points
+        bearing = np.arctan2(old[:, 1] - laser.w, old[:, 0] - laser.l) - laser.theta
+        old = old[np.abs(np.arctan2(np.sin(bearing), np.cos(bearing))) > laser.fov / 2]  # in view: the scan says
+        # out of view, one point per cell is memory enough and bounds it whatever the chair
+        # does: the one remembered longest (first in the memory), so that it moves on with
+        # the chair's motion instead of being replaced, tick after tick, by the point that has
+        # just left the view; thinned apart from the scan, whose points leave the view next tick
+        _, first = np.unique(np.floor(old / OBSTACLE_CELL), axis=0, return_index=True)
+        now = np.zeros((0, 2)) if obs.obstacles is None else np.asarray(obs.obstacles, dtype=float).reshape(-1, 2)
+        points = np.vstack([old[np.sort(first)], now])
+        self._laser_points = points[disc_clearance(self.robot.footprint, points, 0.0).d <= reach]
+        return nearest_obstacles(self.robot.footprint, self._laser_points, reach)
 
     def _navigation(self, obs: Observation, v_op: Array, box, faults: list[str]):
         """(7.7) with A from the distance to danger (7.8)-(7.9), scaled by P_g (7.2.3)."""
@@ -617,7 +645,8 @@ class SharedController:
         o_space = disc_clearance(self.robot.footprint, to_robot_frame(g.laser, f.o_center), f.o_radius)
         o_vel = to_robot_frame(g.laser, f.velocity) - to_robot_frame(g.laser, (0.0, 0.0))
         p_vel = None if people is None else np.asarray(obs.people, dtype=float)[:, 2:4]
-        levels = group_qp_levels(out.u, people, p_vel, o_space, o_vel, g.social)
+        walls = disc_clearance(self.robot.footprint, self._remembered_obstacles(obs), 0.0)
+        levels = group_qp_levels(out.u, people, p_vel, o_space, o_vel, g.social, obstacles=walls)
         u = self._qp(solve_hqp(levels, *box, c.solver, warm=self._warm), diag)
         return u, (np.abs(u - out.u) > 1e-6).astype(float), zero, diag
 

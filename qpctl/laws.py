@@ -480,10 +480,14 @@ class SocialConstraintParams:
     intimate: float = 0.45
     margin: float = 0.05
     gamma: float = 1.0
+    obstacle: float = 0.05  # m the footprint keeps from the laser's obstacle points (walls)
+    obstacle_reach: float = 1.5  # m: obstacle points farther from the footprint give no row
 
     def __post_init__(self) -> None:
-        if not (non_negative(self.intimate, self.margin) and positive(self.gamma)):
-            raise ValueError("social constraints: intimate and margin >= 0, gamma > 0")
+        if not (non_negative(self.intimate, self.margin, self.obstacle) and positive(self.gamma)
+                and self.obstacle_reach > self.obstacle):
+            raise ValueError("social constraints: intimate, margin and obstacle >= 0, gamma > 0, "
+                             "obstacle_reach > obstacle")
 
 
 def social_constraint(name: str, c: DiscClearance, velocities: Array, d_safe: float, gamma: float) -> Task:
@@ -496,12 +500,17 @@ def social_constraint(name: str, c: DiscClearance, velocities: Array, d_safe: fl
 def group_qp_levels(u_r: Array, people: DiscClearance | None, people_velocity: Array | None,
                     o_space: DiscClearance | None, o_space_velocity: Array | None = None,
                     params: SocialConstraintParams = SocialConstraintParams(),
-                    weights: tuple[float, float] = (1.0, 0.1)) -> list[list[Task]]:
-    """The group-joining stack as a prioritised QP: level 1 the social constraints (people's
-    intimate zones and the O-space, barrier rows), level 2 the task, the orbit law's command
-    ``u_r`` tracked with ``weights`` on (v, omega). With no constraint active the QP returns
-    ``u_r`` (inside level 0). Velocities are those of the discs in the robot frame."""
+                    weights: tuple[float, float] = (1.0, 0.1),
+                    obstacles: DiscClearance | None = None) -> list[list[Task]]:
+    """The group-joining stack as a prioritised QP: level 1 the safety and social constraints
+    (the laser's obstacle points, people's intimate zones and the O-space, barrier rows), level 2
+    the task, the orbit law's command ``u_r`` tracked with ``weights`` on (v, omega). With no
+    constraint active the QP returns ``u_r`` (inside level 0). Velocities are those of the discs
+    in the robot frame; obstacles stand still."""
     level1: list[Task] = []
+    if obstacles is not None and obstacles.d.size:
+        level1.append(social_constraint("obstacles", obstacles, np.zeros((obstacles.d.size, 2)), params.obstacle,
+                                        params.gamma))
     if people is not None and people.d.size:
         vel = np.zeros((people.d.size, 2)) if people_velocity is None else people_velocity
         level1.append(social_constraint("people", people, vel, params.intimate + params.margin, params.gamma))

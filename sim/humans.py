@@ -31,6 +31,7 @@ from qpctl.frames import Mount
 from qpctl.robot import Footprint
 
 from .geometry import footprint_world
+from .sensors import laser_scan
 
 Array = NDArray[np.float64]
 
@@ -292,6 +293,7 @@ class GroupScene:
     footprint: Footprint
     personal: PersonalSpace = field(default_factory=PersonalSpace)
     rows: dict[str, list] = field(default_factory=dict)
+    walls: Array = field(default_factory=lambda: np.zeros((0, 4)))  # segments the laser returns from
 
     def __post_init__(self) -> None:
         self._samples = footprint_samples(self.footprint, 0.05)
@@ -300,16 +302,18 @@ class GroupScene:
 
     @classmethod
     def from_world(cls, people: list, groups: list, laser: Mount, max_range: float,
-                   footprint: Footprint, personal: PersonalSpace | None = None) -> "GroupScene":
+                   footprint: Footprint, personal: PersonalSpace | None = None,
+                   walls: Array | None = None) -> "GroupScene":
         as_dict = [p if isinstance(p, dict) else p.model_dump() for p in people]
         g_dict = [g if isinstance(g, dict) else g.model_dump() for g in groups]
-        return cls(Crowd.from_spec(as_dict, g_dict), laser, max_range, footprint, personal or PersonalSpace())
+        return cls(Crowd.from_spec(as_dict, g_dict), laser, max_range, footprint, personal or PersonalSpace(),
+                   walls=np.zeros((0, 4)) if walls is None else np.asarray(walls, dtype=float))
 
     def observation(self, t: float, pose: Array) -> dict:
-        """The Observation fields ``group`` and ``people`` at ``pose``. A person who left the
-        field of view stays tracked for ``TRACK_MEMORY`` seconds (a tracker's prediction; here
-        the true state), so someone walking into the laser's blind rear sector is not
-        forgotten the moment they enter it."""
+        """The Observation fields ``group``, ``people`` and ``obstacles`` (the laser's returns
+        from the walls) at ``pose``. A person who left the field of view stays tracked for
+        ``TRACK_MEMORY`` seconds (a tracker's prediction; here the true state), so someone
+        walking into the laser's blind rear sector is not forgotten the moment they enter it."""
         poses = self.crowd.poses()
         now = visible(pose, self.laser, self.max_range, poses[:, :2]) if len(poses) else np.zeros(0, dtype=bool)
         if self._last_seen is None:
@@ -318,7 +322,8 @@ class GroupScene:
         self._meeting = target_meeting(self.crowd, pose, self.laser, self.footprint)
         group, people = observe_group(pose, self.laser, self.max_range, self.crowd, self.footprint,
                                       t - self._last_seen <= TRACK_MEMORY, self._meeting)
-        return {"group": group, "people": people}
+        return {"group": group, "people": people,
+                "obstacles": laser_scan(pose, self.laser, self.max_range, self.walls)}
 
     def record(self, t: float, pose: Array, u: Array, group: GroupFeatures | None) -> None:
         m = social_measures(pose, self.footprint, self.crowd, self.personal, self._samples)

@@ -189,7 +189,7 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
     stick = SpringJoystick(u_scale=setup.controller.force.u_scale)
     force = np.zeros(2)
     scene = (GroupScene.from_world(scn.world.people, scn.world.groups, *setup.laser, setup.robot.footprint,
-                                   setup.personal) if setup.laser is not None else None)
+                                   setup.personal, setup.world.segments) if setup.laser is not None else None)
     for k in range(n + 1):
         t = k * scn.dt
         v_int = user.intended(t, pose)

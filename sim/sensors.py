@@ -91,6 +91,31 @@ def doorpost_feature(pose: ArrayLike, mount: Mount, point: ArrayLike, ident: int
     return DoorpostFeature(phi_d=phi, r=float(np.hypot(x_d, z_d)), ident=ident)
 
 
+def laser_scan(pose: ArrayLike, mount: Mount, max_range: float, segments: ArrayLike,
+               resolution: float = np.deg2rad(1.0)) -> Array:
+    """The returns of a planar laser at ``mount`` on a robot at ``pose`` from the wall
+    ``segments`` (n, 4: x1, y1, x2, y2): one beam every ``resolution`` rad across the field of
+    view, each ending on the nearest segment it crosses within ``max_range``. Returns the hit
+    points (m, 2) in the robot frame, as the controller's ``Observation.obstacles``."""
+    pose = np.asarray(pose, dtype=float)
+    S = np.atleast_2d(np.asarray(segments, dtype=float)).reshape(-1, 4)
+    if not len(S):
+        return np.zeros((0, 2))
+    cx, cy, psi = mount.world_pose(pose)
+    beams = psi + np.linspace(-mount.fov / 2, mount.fov / 2, int(np.floor(mount.fov / resolution)) + 1)
+    d = np.column_stack([np.cos(beams), np.sin(beams)])  # (b, 2)
+    p, e = S[:, :2] - np.array([cx, cy]), S[:, 2:] - S[:, :2]  # from the laser; along each segment
+    den = d[:, None, 0] * e[None, :, 1] - d[:, None, 1] * e[None, :, 0]  # cross(d, e): (b, n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (p[None, :, 0] * e[None, :, 1] - p[None, :, 1] * e[None, :, 0]) / den  # along the beam
+        u = (p[None, :, 0] * d[:, None, 1] - p[None, :, 1] * d[:, None, 0]) / den  # along the segment
+    t = np.where((den != 0) & (t > 0) & (u >= 0) & (u <= 1), t, np.inf).min(axis=1)
+    hit = t <= max_range
+    world = np.array([cx, cy]) + t[hit, None] * d[hit]
+    c, s_ = np.cos(pose[2]), np.sin(pose[2])
+    return (world - pose[:2]) @ np.array([[c, -s_], [s_, c]])
+
+
 def camera_image(pose: ArrayLike, mount: Mount, world, rng: np.random.Generator, appearance=None, occluder=None,
                  width: int = 640, height: int = 480):
     """A rendered image (and depth image) of the corridor of ``world`` seen by ``mount`` from

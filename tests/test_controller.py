@@ -555,3 +555,11 @@ def test_people_that_are_not_rows_of_position_and_velocity_give_the_safe_command
     cmd = ctrl.step(Observation(t=0.0, v_op=np.array([0.4, 0.0]), joystick_t=0.0, v_r=np.array([0.4, 0.0]),
                                 danger_distance=1.0, people=people))
     assert cmd.faults and cmd.faults[-1] in ("bad_people_input", "non_finite_input")
+
+
+@pytest.mark.parametrize("obstacles", [np.array([[1.0, 0.0, 0.5]]), np.array([[1.0, np.nan]]), np.array([np.inf, 0.0])])
+def test_obstacles_that_are_not_rows_of_finite_points_give_the_safe_command(obstacles):
+    ctrl = SharedController(ControllerConfig(task="group_joining", mode="qp"))
+    cmd = ctrl.step(Observation(t=0.0, v_op=np.zeros(2), joystick_t=0.0, obstacles=obstacles))
+    assert cmd.faults and cmd.faults[-1] in ("bad_obstacles_input", "non_finite_input")
+    assert np.array_equal(cmd.u, np.zeros(2))

@@ -12,9 +12,11 @@ from qpctl.frames import Mount
 from qpctl.robot import Footprint
 from sim.config import CONFIGS, ConfigError, load_scenario, validate, Scenario
 from sim.geometry import footprint_world
+from qpctl.clearance import disc_clearance, nearest_obstacles
 from sim.humans import Crowd, Group, Walker, footprint_distance, observe_group, starts_around, visible
 from sim.report import write_trajectory
 from sim.runner import GROUP_COLUMNS, run_variant
+from sim.sensors import laser_scan
 
 LASER = Mount(l=0.8, w=0.0, h=0.35, theta=0.0, fov=np.deg2rad(240.0))
 FP = Footprint()
@@ -133,3 +135,73 @@ def test_qp_form_keeps_walkers_out_of_the_intimate_zone():
     scn = scn.model_copy(update={"duration": 30.0})
     m = simulate(prepare(scn, CONFIGS / "scenarios")).result["metrics"]
     assert m["collisions"] == 0 and m["intimate_entries"] == 0 and m["min_distance_people"] > 0.2
+
+
+# -- the laser's returns from the walls, and the group QP's rows on them -------------------------
+def test_laser_scan_hits_the_nearest_wall_within_its_view_and_range():
+    walls = np.array([[-5.0, 1.0, 5.0, 1.0], [-5.0, 2.0, 5.0, 2.0], [3.0, -5.0, 3.0, 5.0]])
+    pts = laser_scan(np.zeros(3), LASER, 5.6, walls, resolution=np.deg2rad(0.5))
+    bearing = np.arctan2(pts[:, 1], pts[:, 0] - LASER.l)
+    rng = np.hypot(pts[:, 0] - LASER.l, pts[:, 1])
+    assert len(pts) and np.all(np.abs(bearing) <= LASER.fov / 2 + 1e-12) and np.all(rng <= 5.6)
+    # each return lies on the nearest wall along its beam: y = 1 (never the hidden y = 2), or x = 3
+    on_near = np.isclose(pts[:, 1], 1.0, atol=1e-9) | np.isclose(pts[:, 0], 3.0, atol=1e-9)
+    assert on_near.all() and not np.any(np.isclose(pts[:, 1], 2.0))
+    # the same walls seen from a turned and moved pose, in that pose's frame
+    pose = np.array([0.5, -0.5, 0.3])
+    moved = laser_scan(pose, LASER, 5.6, walls)
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    world = pose[:2] + moved @ np.array([[c, s], [-s, c]])
+    assert (np.isclose(world[:, 1], 1.0, atol=1e-9) | np.isclose(world[:, 0], 3.0, atol=1e-9)).all()
+    assert laser_scan(np.zeros(3), LASER, 0.5, walls).shape == (0, 2)  # nothing within 0.5 m
+
+
+def test_nearest_obstacles_keeps_one_point_per_sector_within_reach():
+    wall = np.column_stack([np.linspace(-3, 3, 601), np.full(601, -0.6)])  # a wall along the right side
+    far = np.array([[0.0, 4.0]])
+    kept = nearest_obstacles(FP, np.vstack([wall, far]), reach=1.0, sectors=24)
+    sector = np.floor((np.arctan2(kept[:, 1], kept[:, 0]) + np.pi) / (2 * np.pi) * 24)
+    assert len(np.unique(sector)) == len(kept)  # one per sector
+    assert not np.any(np.all(kept == far, axis=1))  # beyond reach
+    d = disc_clearance(FP, kept, 0.0).d
+    assert np.all(d <= 1.0) and np.all(np.diff(d) >= 0)  # nearest first
+    # the nearest point of the whole wall is among them: the side's 0.25 m
+    assert d[0] == pytest.approx(0.6 - 0.35, abs=1e-9)
+
+
+def test_the_group_qp_keeps_off_a_wall_the_orbit_law_touches():
+    """group_by_wall: the orbit law alone drives the footprint into the wall on its way to the
+    meeting point between the pair and the wall; the QP with the laser's wall rows keeps its
+    margin from it and still joins."""
+    from sim.runner import prepare, simulate
+
+    scn, base = load_scenario(CONFIGS / "scenarios" / "group_by_wall.yaml")
+    auto, qp = (simulate(prepare(scn, base, m)).result["metrics"] for m in ("autonomous", "qp"))
+    assert auto["collisions"] >= 1 and auto["min_clearance"] == 0.0
+    assert qp["collisions"] == 0 and qp["min_clearance"] > 0.02  # the barrier's 0.05 m, less a tick's overshoot
+    assert qp["joined"] and qp["o_space_entries"] == 0
+
+
+def test_the_group_qp_remembers_the_wall_its_laser_no_longer_sees():
+    """Beside a wall in a 5.5 m hall, the chair drives along it and then turns in place, which
+    swings its back into the wall behind the laser's 240-degree view. The wall rows come from
+    the returns remembered by odometry; with the current scan alone the back touched the wall."""
+    from sim.runner import prepare, simulate
+
+    scn, base = load_scenario(CONFIGS / "scenarios" / "group_by_wall.yaml")
+    world = scn.world.model_copy(update={"corridor": scn.world.corridor.model_copy(update={"width": 5.5})})
+    scn = scn.model_copy(update={"world": world, "robot": scn.robot.model_copy(update={"start": [23.0, 2.0, 3.14]}),
+                                 "duration": 30.0})
+    run = simulate(prepare(scn, base))
+    m = run.result["metrics"]
+    assert m["collisions"] == 0 and m["min_clearance"] > 0.02
+    # where the footprint comes nearest the wall (y = 2.75) behind the laser's view, it still
+    # keeps its margin: those rows came from memory
+    unseen = []
+    for x, y, th, d in zip(*(run.rows[c] for c in ("x", "y", "theta", "clearance"))):
+        corner = chair_at(x, y, th)[np.argmax(chair_at(x, y, th)[:, 1])]
+        c, s = np.cos(th), np.sin(th)
+        px, py = (np.array([corner[0], 2.75]) - (x, y)) @ np.array([[c, -s], [s, c]])
+        if abs(np.arctan2(py - LASER.w, px - LASER.l)) > LASER.fov / 2:
+            unseen.append(2.75 - corner[1])
+    assert 0.02 < min(unseen) < 0.1

@@ -71,4 +71,6 @@ group_joining:                 # group joining (chapter 6; qpctl.laws)
     intimate: 0.45             # m, Hall's intimate zone (5.3.1)
     margin: 0.05               # m
     gamma: 1.0                 # 1/s, barrier rate
+    obstacle: 0.05             # m the footprint keeps from the laser's returns (walls; ours)
+    obstacle_reach: 1.5        # m: returns farther from the footprint give no row (ours)
   reactive: null               # autonomous mode: [d_stop, d_slow] m of a reactive slow-down; null: off
