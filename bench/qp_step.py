@@ -6,6 +6,9 @@ solver table. Prints one JSON object; every figure comes from this one run.
   a jerky user); ``ratio`` is QP over analytic (the issue's bound: at most 2.0).
 - ``qp_mode_vs_bare_solves``: the qp mode's QP step (8 wall rows, the features, the sharing)
   against the time its solver calls take through qpsolvers, and against one call per level.
+- ``qp_mode_by_solver``: the same ratio for each solver, with the step's own work (step minus
+  its bare solves); ``qp_step_parts``: what such a tick cannot do without (the sharing level's
+  tasks, quadprog's own call) against the same calls through qpsolvers.
 - ``solvers``: the hierarchies that qp_interval builds on the same runs, solved by each solver
   of qpctl.hqp: median time and the largest violation of level 0 and of the held levels.
 - ``scaling``: solve_hqp over its bare solves on random hierarchies of 2 and 7 commands with
@@ -22,6 +25,7 @@ from dataclasses import replace
 
 import numpy as np
 import qpsolvers
+import quadprog
 
 from qpctl.blend.qp import qp_interval
 from qpctl.features.corridor import corridor_jacobian
@@ -149,15 +153,53 @@ def guideline_overhead(config, robot, obs) -> dict:
                 float(np.median(step[per_tick])) / med["every"], 3)}
 
 
+def step_parts(config, robot, obs) -> dict:
+    """What a qp-mode tick that calls quadprog cannot do without, in microseconds (medians over
+    the solver ticks, each part timed alone in this one run): building the sharing level
+    (blend_tasks: two validated tasks from v_op, v_r and A), quadprog's own call on the problems
+    the step poses (its Python wrapper and the solve, without qpsolvers), and the same calls
+    through qpsolvers (the bound's denominator)."""
+    from qpctl.blend.qp import blend_tasks
+
+    sharing, alone, through = [], [], []
+    for a, _ in guideline_calls(replace(config, solver="quadprog"), robot, obs):
+        safety, task, v_op, v_r, A, lo, hi, metric = a[:8]
+        t0 = time.perf_counter_ns()
+        last = blend_tasks(v_op, v_r, A, metric)
+        t_sharing = time.perf_counter_ns() - t0
+        trace: list = []
+        solve_hqp([lv for lv in (safety, task) if lv] + [last], lo, hi, "quadprog", trace=trace)
+        made = [t[:4] for t in trace if t[4]]
+        if not made:
+            continue
+        t_alone = t_through = 0
+        for P, q, G, h in made:
+            t0 = time.perf_counter_ns()
+            quadprog.solve_qp(P, -q, -G.T, -h)
+            t_alone += time.perf_counter_ns() - t0
+            t0 = time.perf_counter_ns()
+            qpsolvers.solve_qp(P, q, G, h, solver="quadprog")
+            t_through += time.perf_counter_ns() - t0
+        sharing.append(t_sharing / 1e3)
+        alone.append(t_alone / 1e3)
+        through.append(t_through / 1e3)
+    return {"sharing_level_us": round(float(np.median(sharing)), 1), "quadprog_alone_us": round(float(np.median(alone)), 1),
+            "through_qpsolvers_us": round(float(np.median(through)), 1), "solver_ticks": len(sharing)}
+
+
 def overhead_by_solver(config, robot, obs) -> dict:
-    """The qp mode's QP step against the bare solves of the calls it makes, for each solver:
-    the step's own work (median of step minus its bare solves, tick by tick) hardly depends on
-    the solver, so the ratio says how fast the solver is rather than how lean the step is."""
+    """The qp mode's QP step against the bare solves of the calls it makes, for each solver,
+    and the step's own work (the median, tick by tick, of the step minus its bare solves). That
+    work includes what the step's solver call adds to the bare one: nothing for quadprog, which
+    the step calls without qpsolvers, and for OSQP the redirection of stdout on each call."""
     out = {}
     for solver in SOLVERS:
         cfg = replace(config, solver=solver)
-        rows = np.array([tick_times(solver, a, k) for a, k in guideline_calls(cfg, robot, obs)])
+        rows = np.array([tick_times(solver, a, k) for a, k in guideline_calls(cfg, robot, obs)]).reshape(-1, 5)
         rows = rows[rows[:, 2] > 0]
+        if not len(rows):
+            out[solver] = {"solver_ticks": 0}
+            continue
         mode, made = rows[:, 0], rows[:, 2]
         out[solver] = {"qp_step_us": round(float(np.median(mode)), 1), "bare_solves_made_us": round(float(np.median(made)), 1),
                        "step_minus_solves_us": round(float(np.median(mode - made)), 1),
@@ -209,6 +251,7 @@ def main() -> None:
         "ratio_median": {m: round(float(np.median(steps[m]) / base), 3) for m in ("qp_projection", "qp_interval")},
         "qp_mode_vs_bare_solves": guideline_overhead(replace(cfg, mode="qp"), setup.robot, obs),
         "qp_mode_by_solver": overhead_by_solver(replace(cfg, mode="qp"), setup.robot, obs),
+        "qp_step_parts": step_parts(replace(cfg, mode="qp"), setup.robot, obs),
         "solvers": solver_table(hierarchies(setup, obs)),
         "scaling": scaling(np.random.default_rng(0)),
     }))

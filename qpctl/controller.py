@@ -176,7 +176,7 @@ class Observation:
     confidence: float = 1.0
     group: GroupFeatures | None = None  # group_joining: the group the laser sees (6.4.2)
     people: Array | None = None  # (n, 4) people the laser sees: x, y, vx, vy in the robot frame
-    obstacles: Array | None = None  # (n, 2) the laser's other returns (walls), x, y in F_r (group_joining, qp)
+    obstacles: Array | None = None  # (n, 2) the laser's other returns (walls) in F_r; None: no scan this tick
 
 
 @dataclass(frozen=True)
@@ -246,6 +246,7 @@ class SharedController:
                 return self._safe(dt, "bad_people_input")  # rows of x, y, vx, vy in F_r
             if obs.obstacles is not None and len(obs.obstacles) and np.shape(obs.obstacles)[1:] != (2,):
                 return self._safe(dt, "bad_obstacles_input")  # rows of x, y in F_r
+            self._see_obstacles(obs)
             if obs.t - obs.joystick_t > self.config.joystick_timeout:
                 return self._safe(dt, "stale_joystick")
             limits = self.robot.limits
@@ -553,25 +554,26 @@ class SharedController:
         points = np.array(list(self._posts.values())).reshape(-1, 2)
         return points[np.argsort(np.hypot(points[:, 0], points[:, 1]))]
 
-    def _remembered_obstacles(self, obs: Observation) -> Array:
-        """The laser's obstacle points in F_r that the group QP keeps clear of: those it returns
-        now, and those it returned before that have left its field of view, moved by odometry
-        (:meth:`_carry_memories`) and kept while within reach: the laser has a blind rear
-        sector, which the chair's back swings into when it turns in place beside a wall. Of
-        these, the nearest per sector (:func:`qpctl.clearance.nearest_obstacles`)."""
+    def _see_obstacles(self, obs: Observation) -> None:
+        """Merge this tick's laser returns into the obstacle points remembered in F_r (moved by
+        odometry, :meth:`_carry_memories`): the laser has a blind rear sector, which the chair's
+        back swings into when it turns in place beside a wall. Within the field of view the
+        scan replaces the memory; out of it, the memory stays while within the group QP's
+        reach. A tick without a scan (``obstacles`` None: the laser is slower than the control
+        loop) leaves the memory as it is; a scan without returns clears the view."""
+        if obs.obstacles is None:
+            return
         laser, reach = self.config.group.laser, self.config.group.social.obstacle_reach
         old = self._laser_points
         bearing = np.arctan2(old[:, 1] - laser.w, old[:, 0] - laser.l) - laser.theta
-        old = old[np.abs(np.arctan2(np.sin(bearing), np.cos(bearing))) > laser.fov / 2]  # in view: the scan says
+        old = old[np.abs(np.arctan2(np.sin(bearing), np.cos(bearing))) > laser.fov / 2]
         # out of view, one point per cell is memory enough and bounds it whatever the chair
         # does: the one remembered longest (first in the memory), so that it moves on with
         # the chair's motion instead of being replaced, tick after tick, by the point that has
         # just left the view; thinned apart from the scan, whose points leave the view next tick
         _, first = np.unique(np.floor(old / OBSTACLE_CELL), axis=0, return_index=True)
-        now = np.zeros((0, 2)) if obs.obstacles is None else np.asarray(obs.obstacles, dtype=float).reshape(-1, 2)
-        points = np.vstack([old[np.sort(first)], now])
+        points = np.vstack([old[np.sort(first)], np.asarray(obs.obstacles, dtype=float).reshape(-1, 2)])
         self._laser_points = points[disc_clearance(self.robot.footprint, points, 0.0).d <= reach]
-        return nearest_obstacles(self.robot.footprint, self._laser_points, reach)
 
     def _navigation(self, obs: Observation, v_op: Array, box, faults: list[str]):
         """(7.7) with A from the distance to danger (7.8)-(7.9), scaled by P_g (7.2.3)."""
@@ -609,16 +611,44 @@ class SharedController:
         return out
 
     def _group(self, obs: Observation, box, faults: list[str]):
-        """Group joining (chapter 6): the law of ``config.group`` on the laser's group features;
-        ``qp`` puts its command under the social constraints (people's intimate zones, the
-        O-space) of :func:`qpctl.laws.group_qp_levels`. A group not seen: turn in place toward
-        where it was last seen (6.4.3: the robot first faces the group)."""
+        """Group joining (chapter 6): the law of ``config.group`` on the laser's group features.
+        A group not seen: turn in place toward where it was last seen (6.4.3: the robot first
+        faces the group). ``qp`` puts either command under the safety and social constraints
+        of :func:`qpctl.laws.group_qp_levels`: the laser's returns, remembered once out of view
+        (:meth:`_see_obstacles`, the nearest per sector), people's intimate zones and, when
+        the group is seen, its O-space."""
         c, g, zero = self.config, self.config.group, np.zeros(2)
+        people = None
+        if obs.people is not None and len(obs.people):
+            people = disc_clearance(self.robot.footprint, np.asarray(obs.people, dtype=float)[:, :2], 0.0)
         f = obs.group
+        o_space = o_vel = None
         if f is None or not f.valid or not _finite(f.as_array()):
             faults.append("group_not_seen")
             side = 1.0 if self._group_last is None else -np.sign(self._group_last.x_h) or 1.0
-            return np.array([0.0, side * OPEN_LOOP_OMEGA]), zero, zero, {}
+            u_r, diag = np.array([0.0, side * OPEN_LOOP_OMEGA]), {}
+            if c.mode != "qp":
+                return u_r, zero, zero, diag
+        else:
+            out, diag = self._group_law(f, faults)
+            if c.mode == "autonomous":
+                u = out.u.copy()
+                if g.reactive is not None:
+                    u[0] *= reactive_speed_scale(people, *g.reactive) if u[0] > 0 else 1.0
+                return u, np.ones(2), zero, diag
+            u_r = out.u
+            o_space = disc_clearance(self.robot.footprint, to_robot_frame(g.laser, f.o_center), f.o_radius)
+            o_vel = to_robot_frame(g.laser, f.velocity) - to_robot_frame(g.laser, (0.0, 0.0))
+        p_vel = None if people is None else np.asarray(obs.people, dtype=float)[:, 2:4]
+        walls = disc_clearance(self.robot.footprint,
+                               nearest_obstacles(self.robot.footprint, self._laser_points, g.social.obstacle_reach), 0.0)
+        levels = group_qp_levels(u_r, people, p_vel, o_space, o_vel, g.social, obstacles=walls)
+        u = self._qp(solve_hqp(levels, *box, c.solver, warm=self._warm), diag)
+        return u, (np.abs(u - u_r) > 1e-6).astype(float), zero, diag
+
+    def _group_law(self, f: GroupFeatures, faults: list[str]):
+        """The command of ``config.group.law`` for the group seen as ``f``, and its diagnostics."""
+        g = self.config.group
         self._group_last = f
         if self._group_z_max is None and f.z_h > 0:
             self._group_z_max = float(np.hypot(f.x_h, f.z_h))
@@ -633,22 +663,7 @@ class SharedController:
                 **out.diagnostics}
         if out.move != "closed_loop":
             faults.append(f"group_open_loop_{out.move}")
-        people = None
-        if obs.people is not None and len(obs.people):
-            P = np.asarray(obs.people, dtype=float)
-            people = disc_clearance(self.robot.footprint, P[:, :2], 0.0)
-        if c.mode == "autonomous":
-            u = out.u.copy()
-            if g.reactive is not None:
-                u[0] *= reactive_speed_scale(people, *g.reactive) if u[0] > 0 else 1.0
-            return u, np.ones(2), zero, diag
-        o_space = disc_clearance(self.robot.footprint, to_robot_frame(g.laser, f.o_center), f.o_radius)
-        o_vel = to_robot_frame(g.laser, f.velocity) - to_robot_frame(g.laser, (0.0, 0.0))
-        p_vel = None if people is None else np.asarray(obs.people, dtype=float)[:, 2:4]
-        walls = disc_clearance(self.robot.footprint, self._remembered_obstacles(obs), 0.0)
-        levels = group_qp_levels(out.u, people, p_vel, o_space, o_vel, g.social, obstacles=walls)
-        u = self._qp(solve_hqp(levels, *box, c.solver, warm=self._warm), diag)
-        return u, (np.abs(u - out.u) > 1e-6).astype(float), zero, diag
+        return out, diag
 
 
 def doorpost_weight(f: DoorpostFeature, mount: Mount, fade: float) -> float:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from pathlib import Path
 from typing import Optional
 
@@ -137,7 +138,23 @@ def perceive(
 
 def _benchmarks() -> list[str]:
     """The scripts of BENCH that run as a benchmark (the others are their shared helpers)."""
-    return sorted(p.stem for p in BENCH.glob("*.py") if '__name__ == "__main__"' in p.read_text())
+    main = re.compile(r"""__name__\s*==\s*["']__main__["']""")
+    return sorted(p.stem for p in BENCH.glob("*.py") if main.search(p.read_text()))
+
+
+def _json_object(stdout: str) -> dict | None:
+    """The last line of ``stdout`` that is a JSON object in standard JSON (no NaN), if any."""
+    def refuse(name: str):
+        raise ValueError(name)
+
+    for line in reversed(stdout.strip().splitlines()):
+        try:
+            row = json.loads(line, parse_constant=refuse)
+        except ValueError:
+            continue
+        if isinstance(row, dict):
+            return row
+    return None
 
 
 @app.command()
@@ -148,9 +165,9 @@ def bench(names: Optional[list[str]] = typer.Argument(None, help="benchmarks (be
     import subprocess
     import sys
 
-    if not BENCH.is_dir():
+    known = _benchmarks() if BENCH.is_dir() else []
+    if not known:
         _fail(f"no benchmarks at {BENCH}: asc bench runs from a source checkout")
-    known = _benchmarks()
     unknown = [n for n in names or [] if n not in known]
     if unknown:
         _fail(f"unknown benchmark {unknown[0]!r}: choose from {', '.join(known)}")
@@ -158,20 +175,16 @@ def bench(names: Optional[list[str]] = typer.Argument(None, help="benchmarks (be
     for name in names or known:
         proc = subprocess.run([sys.executable, f"{name}.py"], cwd=BENCH, capture_output=True, text=True,
                               check=False, env={"OPENBLAS_NUM_THREADS": "1", **os.environ})
-        lines = proc.stdout.strip().splitlines()
-        try:
-            row = json.loads(lines[-1]) if proc.returncode == 0 and lines else None
-        except json.JSONDecodeError:
-            row = None
-        if not isinstance(row, dict):
+        row = _json_object(proc.stdout) if proc.returncode == 0 else None
+        if row is None:
             failed = True
-            why = (proc.stderr.strip().splitlines() or ["no JSON object on its last line"])[-1]
+            why = ("no JSON object in its output" if proc.returncode == 0
+                   else (proc.stderr.strip().splitlines() or ["no message"])[-1])
             typer.echo(f"error: benchmark {name} (exit {proc.returncode}): {why}", err=True)
             continue
         typer.echo(json.dumps(row))
     if failed:
         raise typer.Exit(1)
-
 
 if __name__ == "__main__":
     app()

@@ -247,6 +247,10 @@ def bench_dir(tmp_path, monkeypatch):
     (tmp_path / "bad.py").write_text('import sys\nif __name__ == "__main__":\n    print("boom", file=sys.stderr)\n'
                                      '    sys.exit(3)\n')
     (tmp_path / "helper.py").write_text("X = 1\n")
+    (tmp_path / "nan.py").write_text("if __name__ == '__main__':\n    print('{\"x\": NaN}')\n")
+    (tmp_path / "chatty.py").write_text("import json, warnings\nif __name__ == '__main__':\n"
+                                        "    print(json.dumps({'benchmark': 'chatty'}))\n    print('done')\n"
+                                        "    warnings.warn('unrelated')\n")
     monkeypatch.setattr(sim.cli, "BENCH", tmp_path)
     monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
     return tmp_path
@@ -261,8 +265,10 @@ def test_bench_prints_each_benchmarks_json_object_on_one_line(bench_dir):
 def test_bench_runs_every_benchmark_and_reports_a_failure(bench_dir):
     res = invoke("bench")
     assert res.exit_code == 1
-    assert [_strict_json(ln)["benchmark"] for ln in res.stdout.splitlines()] == ["ok"]
-    assert res.stderr.strip() == "error: benchmark bad (exit 3): boom"  # and the helper is not run
+    # a line after the JSON object does not hide it; the helper is not run
+    assert [_strict_json(ln)["benchmark"] for ln in res.stdout.splitlines()] == ["chatty", "ok"]
+    assert res.stderr.strip().splitlines() == ["error: benchmark bad (exit 3): boom",
+                                               "error: benchmark nan (exit 0): no JSON object in its output"]
 
 
 @pytest.mark.parametrize("where", ["unknown name", "no bench folder"])
@@ -273,4 +279,4 @@ def test_bench_bad_input(bench_dir, monkeypatch, tmp_path, where):
         monkeypatch.setattr(sim.cli, "BENCH", tmp_path / "missing")
         assert_user_error(invoke("bench"), tmp_path, "source checkout")
     else:
-        assert_user_error(invoke("bench", "helper"), tmp_path, "'helper'", "bad, ok")
+        assert_user_error(invoke("bench", "helper"), tmp_path, "'helper'", "bad, chatty, nan, ok")

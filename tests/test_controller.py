@@ -563,3 +563,39 @@ def test_obstacles_that_are_not_rows_of_finite_points_give_the_safe_command(obst
     cmd = ctrl.step(Observation(t=0.0, v_op=np.zeros(2), joystick_t=0.0, obstacles=obstacles))
     assert cmd.faults and cmd.faults[-1] in ("bad_obstacles_input", "non_finite_input")
     assert np.array_equal(cmd.u, np.zeros(2))
+
+
+# -- group joining in qp mode: whatever the laser returns, level 0 holds -------------------------
+points = st.lists(st.tuples(st.one_of(st.floats(-3.0, 3.0), bad), st.one_of(st.floats(-3.0, 3.0), bad)),
+                  max_size=40).map(lambda p: np.array(p, dtype=float).reshape(-1, 2))
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # overflow on the huge inputs is expected
+@settings(deadline=None, max_examples=150)
+@given(start=st.tuples(st.floats(14.0, 26.0), st.floats(-6.0, 6.0), st.floats(-np.pi, np.pi)),
+       law=st.sampled_from(["orbit", "stack"]),
+       scans=st.lists(st.tuples(points, st.booleans()), min_size=1, max_size=25))
+def test_group_qp_stays_in_level0_whatever_the_laser_returns(start, law, scans):
+    """The group QP with obstacle rows from arbitrary returns (points inside the footprint, on
+    the axle, far away, not a number), the memory carried in between: every command lies in
+    level 0 and is finite, and the controller's own code never fails."""
+    from qpctl.features.group import group_features
+    from qpctl.fformation import fformation, meeting_point
+
+    cfg = ControllerConfig(task="group_joining", mode="qp")
+    cfg = replace(cfg, group=replace(cfg.group, law=law))
+    ctrl = SharedController(cfg)
+    formation = fformation([[19.5, 0.0, np.pi / 2], [20.5, 0.0, np.pi / 2]])
+    pose, u_prev = np.array(start), np.zeros(2)
+    for k, (returns, finite_only) in enumerate(scans):
+        t = k * cfg.dt
+        meeting = meeting_point(formation, robot_pose=pose, clearance=0.9, mount=cfg.group.laser)
+        group = group_features(pose, cfg.group.laser, formation, meeting)
+        scan = returns[np.isfinite(returns).all(axis=1)] if finite_only else returns
+        cmd = ctrl.step(obs(t, np.zeros(2), group=group, obstacles=scan))
+        level0_ok(ctrl, u_prev, cmd.u, cfg.dt)
+        assert not any(f.startswith("internal_error") for f in cmd.faults), cmd.faults
+        if finite_only and np.all(np.abs(scan) < 1e6):
+            assert "non_finite_input" not in cmd.faults
+        pose = ctrl.robot.integrate(pose, cmd.u, cfg.dt)
+        u_prev = cmd.u

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -147,6 +148,9 @@ def test_laser_scan_hits_the_nearest_wall_within_its_view_and_range():
     # each return lies on the nearest wall along its beam: y = 1 (never the hidden y = 2), or x = 3
     on_near = np.isclose(pts[:, 1], 1.0, atol=1e-9) | np.isclose(pts[:, 0], 3.0, atol=1e-9)
     assert on_near.all() and not np.any(np.isclose(pts[:, 1], 2.0))
+    # where both lie ahead, the nearer one along the beam: y = 1 short of x = 3, x = 3 below y = 1
+    assert np.all(pts[:, 0] <= 3.0 + 1e-9) and np.all(pts[:, 1] <= 1.0 + 1e-9)
+    assert np.any(pts[:, 1] < 1.0 - 1e-3) and np.any(pts[:, 0] < 3.0 - 1e-3)  # both walls are hit
     # the same walls seen from a turned and moved pose, in that pose's frame
     pose = np.array([0.5, -0.5, 0.3])
     moved = laser_scan(pose, LASER, 5.6, walls)
@@ -188,10 +192,7 @@ def test_the_group_qp_remembers_the_wall_its_laser_no_longer_sees():
     the returns remembered by odometry; with the current scan alone the back touched the wall."""
     from sim.runner import prepare, simulate
 
-    scn, base = load_scenario(CONFIGS / "scenarios" / "group_by_wall.yaml")
-    world = scn.world.model_copy(update={"corridor": scn.world.corridor.model_copy(update={"width": 5.5})})
-    scn = scn.model_copy(update={"world": world, "robot": scn.robot.model_copy(update={"start": [23.0, 2.0, 3.14]}),
-                                 "duration": 30.0})
+    scn, base = _hall(5.5, (23.0, 2.0, 3.14), 30.0)
     run = simulate(prepare(scn, base))
     m = run.result["metrics"]
     assert m["collisions"] == 0 and m["min_clearance"] > 0.02
@@ -205,3 +206,34 @@ def test_the_group_qp_remembers_the_wall_its_laser_no_longer_sees():
         if abs(np.arctan2(py - LASER.w, px - LASER.l)) > LASER.fov / 2:
             unseen.append(2.75 - corner[1])
     assert 0.02 < min(unseen) < 0.1
+
+
+def _hall(width: float, start, duration: float):
+    scn, base = load_scenario(CONFIGS / "scenarios" / "group_by_wall.yaml")
+    world = scn.world.model_copy(update={"corridor": scn.world.corridor.model_copy(update={"width": width})})
+    return scn.model_copy(update={"world": world, "robot": scn.robot.model_copy(update={"start": list(start)}),
+                                  "duration": duration}), base
+
+
+def test_ticks_without_a_scan_keep_the_wall_memory():
+    """The laser scans at 10 Hz against the 20 Hz control loop: on the ticks between scans
+    (obstacles None) the walls in view are still rows. Clearing them there let the chair hit
+    the wall of group_by_wall."""
+    from sim.runner import prepare, simulate
+
+    scn, base = load_scenario(CONFIGS / "scenarios" / "group_by_wall.yaml")
+    run = simulate(prepare(scn, base), tamper=lambda k, o: o if k % 2 == 0 else replace(o, obstacles=None))
+    m = run.result["metrics"]
+    assert m["collisions"] == 0 and m["min_clearance"] > 0.02 and m["joined"]
+
+
+def test_the_turn_toward_a_group_not_seen_keeps_off_the_wall():
+    """Beside the wall with the group behind, out of the laser's view: the turn in place of
+    6.4.3 swings the front corner toward the wall; in qp mode it runs under the wall rows too."""
+    from sim.runner import prepare, simulate
+
+    scn, base = _hall(5.5, (23.0, 2.0, 0.0), 20.0)
+    run = simulate(prepare(scn, base))
+    assert "group_not_seen" in run.rows["faults"][0]
+    m = run.result["metrics"]
+    assert m["collisions"] == 0 and m["min_clearance"] > 0.02
