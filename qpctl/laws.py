@@ -313,7 +313,8 @@ class GroupOrbitParams:
     the robot reaches the group's axis before the meeting radius and arrives facing V_i;
     ``k_heading`` is the heading gain relative to ``lam``; ``nu`` [m] tilts the heading target
     toward V_i so that it is defined at the meeting point, where the desired velocity vanishes;
-    ``v_max`` [m/s] caps the desired velocity and ``v_back`` [m/s] the reverse speed.
+    ``v_max`` [m/s] caps the desired velocity and ``v_back`` [m/s] the reverse speed; within
+    ``align`` [m] of the meeting point the heading target is V_i alone (see :func:`group_orbit`).
     """
 
     lam: float = 0.1
@@ -323,11 +324,12 @@ class GroupOrbitParams:
     v_max: float = 0.5
     v_back: float = 0.1
     omega_max: float = 1.0
+    align: float = 0.02
 
     def __post_init__(self) -> None:
-        if not (positive(self.lam, self.k_beta, self.k_heading, self.nu, self.v_max, self.omega_max)
+        if not (positive(self.lam, self.k_beta, self.k_heading, self.nu, self.v_max, self.omega_max, self.align)
                 and non_negative(self.v_back)):
-            raise ValueError("group_orbit: gains, nu, v_max and omega_max must be positive, v_back >= 0")
+            raise ValueError("group_orbit: gains, nu, v_max, omega_max and align must be positive, v_back >= 0")
 
 
 @dataclass(frozen=True)
@@ -435,6 +437,13 @@ def group_orbit(f: GroupFeatures, mount: Mount, params: GroupOrbitParams = Group
     toward g goes the way that sweeps the heading across V_i (a start facing away turns toward
     the group, not through the laser's blind sector).
 
+    Near the meeting point the radial part of g is only nu lam, so a bearing beta left over there
+    (a higher-priority constraint of the QP form delayed the approach) would tilt the heading
+    target by about atan(k_beta rho beta / nu): 0.001 rad of beta gives 4 degrees, and the
+    unicycle, which cannot move sideways, stops there facing past V_i. The tangential part of
+    g therefore fades out over the last 2 ``align`` to ``align`` metres to the meeting point,
+    where the heading target is V_i itself.
+
     The law is continuous, so (Brockett) it cannot make the meeting pose a global attractor of
     the unicycle: a robot that overshoots inside rho_g with beta != 0 can stall where d is
     perpendicular to its heading (none of the 312 seeded starts of scripts/group_joining.py
@@ -457,7 +466,8 @@ def group_orbit(f: GroupFeatures, mount: Mount, params: GroupOrbitParams = Group
     speed = float(np.hypot(d_rho, d_beta))
     scale = min(1.0, params.v_max / speed) if speed > 0 else 1.0
     d = scale * (d_rho * e_rho + d_beta * e_beta) + vel
-    g = (min(scale * d_rho, 0.0) - params.nu * lam) * e_rho + scale * d_beta * e_beta + vel
+    near = float(ramp(float(np.hypot(*m_r)), params.align, 2.0 * params.align))  # 0 within align of the meeting point
+    g = (min(scale * d_rho, 0.0) - params.nu * lam) * e_rho + near * scale * d_beta * e_beta + vel
     # at the meeting pose V_i is at this bearing in F_r (0 for a sensor on the x axis)
     z_star_point = to_robot_frame(mount, (0.0, f.z_star))
     offset = float(np.arctan2(z_star_point[1], z_star_point[0]))

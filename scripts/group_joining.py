@@ -15,11 +15,15 @@ Prints one JSON object:
 * ``moving_group``: 6.5.3's group walking at 0.1 m/s at -135 degrees, final distance to the
   moving meeting point;
 * ``walkers``: 6.5.3's second scenario on seeded variants (walkers' phases, chair's start):
-  the QP form with distance constraints against the autonomous law with a reactive slow-down.
+  the QP form with distance constraints against the autonomous law with a reactive slow-down;
+* ``by_wall``: the pair facing a wall 3.25 m away (group_by_wall.yaml), from seeded starts
+  inside the 6.5 m hall: the autonomous law against the QP form with the laser's wall rows,
+  runs that touch a wall, that join, and the smallest wall clearance.
 
     OPENBLAS_NUM_THREADS=1 python scripts/group_joining.py [--quick]
 
-``--quick`` runs 2 of the 12 starts, 5 of the 100 and 2 walker seeds (a smoke test).
+``--quick`` runs 2 of the 12 starts, 5 of the 100, 2 walker seeds and 2 starts by the wall (a smoke
+test).
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ import numpy as np
 
 from qpctl.fformation import fformation, meeting_point
 from sim.config import CONFIGS, load_laser, load_robot, load_scenario
+from sim.geometry import footprint_world
 from sim.humans import join_clearance, starts_around
 from sim.runner import Run, prepare, simulate
 
@@ -176,6 +181,31 @@ def walkers(n: int) -> dict:
     return out
 
 
+def hall_starts(n: int, seed: int, margin: float = 0.1) -> np.ndarray:
+    """Seeded starts around group_by_wall's pair whose footprint is inside the hall, ``margin``
+    from both walls."""
+    scn, base = load_scenario(SCENARIOS / "group_by_wall.yaml")
+    robot, *_ = load_robot(scn.robot, base)
+    half = scn.world.corridor.width / 2
+    starts = group_starts("group_by_wall", 20 * n, seed)
+    inside = [s for s in starts if np.all(np.abs(footprint_world(s, robot.footprint.corners())[:, 1]) <= half - margin)]
+    return np.array(inside[:n])
+
+
+def by_wall(n: int) -> dict:
+    starts = hall_starts(n, seed=65)
+    out = {"starts": starts.round(3).tolist()}
+    for mode in ("autonomous", "qp"):
+        m = [run("group_by_wall", s, mode=mode, duration=120.0).result["metrics"] for s in starts]
+        out[mode] = {"runs": len(m), "touch_a_wall": int(sum(x["min_clearance"] <= 0.0 for x in m)),
+                     "joined": int(sum(x["joined"] for x in m)),
+                     "min_clearance": float(min(x["min_clearance"] for x in m)),
+                     "time_to_join": stats(x["time_to_join"] for x in m),
+                     "o_space_entries": int(sum(x["o_space_entries"] for x in m)),
+                     "per_run": [{k: x[k] for k in ("joined", "min_clearance", "time_to_join", "collisions")} for x in m]}
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
@@ -187,6 +217,7 @@ def main() -> None:
         "gains": gains(),
         "moving_group": moving_group(),
         "walkers": walkers(2 if q else 10),
+        "by_wall": by_wall(2 if q else 20),
     }
     print(json.dumps(result, default=float))
 

@@ -264,3 +264,23 @@ def test_open_loop_moves_for_singular_and_behind_starts():
     np.testing.assert_allclose(out.u, group_orbit(behind, LASER).u)
     front = group_features(np.array([0.0, 4.0, -np.pi / 2]), LASER, f, mp)
     assert group_joining_stack(front, LASER, 3.3, GroupStackParams()).move == "closed_loop"
+
+
+def test_orbit_at_the_meeting_point_with_a_residual_bearing_turns_to_face_the_group():
+    """Reached with a bearing beta of 1 mrad left over (a constraint of the QP form delayed the
+    approach), the meeting point's heading target used to be tilted by atan(k_beta rho beta /
+    nu), 4 degrees here, beyond the 5-degree join once the sensor's offset is added; the
+    unicycle, unable to move sideways, stopped there. Within ``align`` of the meeting point the
+    target is now V_i itself: driving on from there, the chair ends facing the group."""
+    f, mp = formation()
+    focus = mp.focus
+    axis = mp.pose[:2] - focus
+    rho_g, beta = np.hypot(*axis), 1e-3
+    rot = np.array([[np.cos(beta), -np.sin(beta)], [np.sin(beta), np.cos(beta)]])
+    position = focus + rot @ axis
+    heading = np.arctan2(*(focus - position)[::-1])
+    start = np.array([*position, heading])
+    pose, feat, mp_end, *_ = drive(start, orbit(), duration=60.0)
+    assert joined(pose, feat, mp_end)
+    assert np.degrees(abs(np.arctan2(feat.x_h, feat.z_h))) < 1.0
+    assert rho_g > 1.0  # (the amplification k_beta rho / nu is some 40 here)

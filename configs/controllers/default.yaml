@@ -65,6 +65,7 @@ group_joining:                 # group joining (chapter 6; qpctl.laws)
     nu: 0.05                   # m, heading bias toward V_i (defines the final heading)
     v_max: 0.5                 # m/s, cap on the desired velocity
     v_back: 0.1                # m/s, largest reverse speed asked
+    align: 0.02                # m: this near the meeting point the heading target is V_i alone
   stack:                       # (6.13) corrected; k1 = fov/120, k2 = 4/3 k1 from the laser (6.4.3)
     damping: 0.05              # J2^(P+) = P damped_pinv(J2 P); 0: the eigenbasis form of (6.13)
   social:                      # qp mode, level 1
