@@ -138,6 +138,7 @@ def main() -> int:
         print("cannot read the YUD frames under " + str(DEFAULT_DATA), file=sys.stderr)
         return 2
     out = {
+        "benchmark": "perception",
         "threads": {"OPENBLAS_NUM_THREADS": os.environ["OPENBLAS_NUM_THREADS"], "cv2": cv2.getNumThreads()},
         "repeats": REPEATS,
         "load_average_1min": os.getloadavg()[0],
