@@ -123,7 +123,7 @@ def tick_times(solver: str, a, k) -> tuple[float, float, float, float, int]:
     return t_mode / 1e3, t_hqp / 1e3, made / 1e3, every / 1e3, sum(t[4] for t in trace)
 
 
-def guideline_overhead(config, robot, obs) -> dict:
+def guideline_overhead(config, robot, obs, calls: list) -> dict:
     """The qp mode (8 wall rows, the features, the sharing) against the solver calls under it.
 
     Each tick's qp_guideline call is recorded in a controller run, then timed alone (its QP
@@ -134,7 +134,7 @@ def guideline_overhead(config, robot, obs) -> dict:
     (the levels that the current command already meets are proved so without a call).
     """
     step = step_times(config, robot, obs, REPEATS)
-    rows = [tick_times(config.solver, a, k) for a, k in guideline_calls(config, robot, obs)]
+    rows = [tick_times(config.solver, a, k) for a, k in calls]
     mode, hqp, made, every, n_calls = np.array(rows).T
     solved = made > 0
     per_tick = np.tile(solved, REPEATS)
@@ -153,8 +153,8 @@ def guideline_overhead(config, robot, obs) -> dict:
                 float(np.median(step[per_tick])) / med["every"], 3)}
 
 
-def step_parts(config, robot, obs) -> dict:
-    """What a qp-mode tick that calls quadprog cannot do without, in microseconds (medians over
+def step_parts(calls: list) -> dict:
+    """What a qp-mode tick that calls quadprog (``calls``, recorded with it) cannot do without, in microseconds (medians over
     the solver ticks, each part timed alone in this one run): building the sharing level
     (blend_tasks: two validated tasks from v_op, v_r and A), quadprog's own call on the problems
     the step poses (its Python wrapper and the solve, without qpsolvers), and the same calls
@@ -162,7 +162,7 @@ def step_parts(config, robot, obs) -> dict:
     from qpctl.blend.qp import blend_tasks
 
     sharing, alone, through = [], [], []
-    for a, _ in guideline_calls(replace(config, solver="quadprog"), robot, obs):
+    for a, _ in calls:
         safety, task, v_op, v_r, A, lo, hi, metric = a[:8]
         t0 = time.perf_counter_ns()
         last = blend_tasks(v_op, v_r, A, metric)
@@ -187,15 +187,17 @@ def step_parts(config, robot, obs) -> dict:
             "through_qpsolvers_us": round(float(np.median(through)), 1), "solver_ticks": len(sharing)}
 
 
-def overhead_by_solver(config, robot, obs) -> dict:
+def overhead_by_solver(config, robot, obs, calls: list) -> dict:
     """The qp mode's QP step against the bare solves of the calls it makes, for each solver,
     and the step's own work (the median, tick by tick, of the step minus its bare solves). That
     work includes what the step's solver call adds to the bare one: nothing for quadprog, which
-    the step calls without qpsolvers, and for OSQP the redirection of stdout on each call."""
+    the step calls without qpsolvers, and for OSQP the redirection of stdout on each call.
+    ``calls`` are those recorded with ``config.solver``; the other solvers' are recorded here."""
     out = {}
     for solver in SOLVERS:
         cfg = replace(config, solver=solver)
-        rows = np.array([tick_times(solver, a, k) for a, k in guideline_calls(cfg, robot, obs)]).reshape(-1, 5)
+        recorded = calls if solver == config.solver else guideline_calls(cfg, robot, obs)
+        rows = np.array([tick_times(solver, a, k) for a, k in recorded]).reshape(-1, 5)
         rows = rows[rows[:, 2] > 0]
         if not len(rows):
             out[solver] = {"solver_ticks": 0}
@@ -245,13 +247,15 @@ def main() -> None:
     steps = {m: step_times(replace(cfg, mode=m), setup.robot, obs, REPEATS)
              for m in ("analytic", "qp_projection", "qp_interval")}
     base = np.median(steps["analytic"])
+    qp = replace(cfg, mode="qp", solver="quadprog")  # the default solver, which step_parts times alone
+    calls = guideline_calls(qp, setup.robot, obs)
     print(json.dumps({
         "benchmark": "qp_step",
         "step": {m: stats(v) for m, v in steps.items()},
         "ratio_median": {m: round(float(np.median(steps[m]) / base), 3) for m in ("qp_projection", "qp_interval")},
-        "qp_mode_vs_bare_solves": guideline_overhead(replace(cfg, mode="qp"), setup.robot, obs),
-        "qp_mode_by_solver": overhead_by_solver(replace(cfg, mode="qp"), setup.robot, obs),
-        "qp_step_parts": step_parts(replace(cfg, mode="qp"), setup.robot, obs),
+        "qp_mode_vs_bare_solves": guideline_overhead(qp, setup.robot, obs, calls),
+        "qp_mode_by_solver": overhead_by_solver(qp, setup.robot, obs, calls),
+        "qp_step_parts": step_parts(calls),
         "solvers": solver_table(hierarchies(setup, obs)),
         "scaling": scaling(np.random.default_rng(0)),
     }))

@@ -100,17 +100,19 @@ def disc_clearance(footprint: Footprint, centres: ArrayLike, radii: ArrayLike) -
     return DiscClearance(d, grad, normal)
 
 
-def nearest_obstacles(footprint: Footprint, points: ArrayLike, reach: float, sectors: int = 24) -> Array:
-    """The laser's obstacle points (n, 2) (robot frame) that a QP needs: those within ``reach``
-    of the footprint, and of them the nearest in each of ``sectors`` equal sectors of bearing
-    about the axle, nearest first. A wall gives hundreds of returns whose rows all say the
-    same; one per sector keeps the level small and its rows apart."""
+def nearest_obstacles(footprint: Footprint, points: ArrayLike, reach: float,
+                      sectors: int = 24) -> tuple[Array, DiscClearance]:
+    """The laser's obstacle points (n, 2) (robot frame) that a QP needs, and their clearances:
+    those within ``reach`` of the footprint, and of them the nearest in each of ``sectors``
+    equal sectors of bearing about the axle, nearest first. A wall gives hundreds of returns
+    whose rows all say the same; one per sector keeps the level small and its rows apart."""
     P = np.atleast_2d(np.asarray(points, dtype=float)).reshape(-1, 2)
-    d = disc_clearance(footprint, P, 0.0).d
-    near = np.flatnonzero(d <= reach)
+    c = disc_clearance(footprint, P, 0.0)
+    near = np.flatnonzero(c.d <= reach)
     sector = np.floor((np.arctan2(P[near, 1], P[near, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
-    order = np.lexsort((d[near], sector))  # by sector, nearest first within each
+    order = np.lexsort((c.d[near], sector))  # by sector, nearest first within each
     first = np.ones(order.size, dtype=bool)
     first[1:] = sector[order][1:] != sector[order][:-1]
     keep = near[order[first]]
-    return P[keep[np.argsort(d[keep])]]
+    keep = keep[np.argsort(c.d[keep])]
+    return P[keep], DiscClearance(c.d[keep], c.grad[keep], c.normal[keep])

@@ -27,7 +27,7 @@ from .blend.analytic import (
 from .checks import non_negative, positive
 from .features.corridor import CorridorFeatures, corridor_jacobian, desired_theta_m
 from .features.doorpost import DoorpostFeature, doorpost_points
-from .frames import Mount
+from .frames import Mount, wrap_angle
 from .blend.qp import qp_doorway, qp_guideline, qp_interval, qp_linear, qp_projection
 from .clearance import disc_clearance, nearest_obstacles, pose_from_features, wall_clearance, wall_clearance_at
 from .haptics import ForceParams, force_feedback
@@ -565,8 +565,8 @@ class SharedController:
             return
         laser, reach = self.config.group.laser, self.config.group.social.obstacle_reach
         old = self._laser_points
-        bearing = np.arctan2(old[:, 1] - laser.w, old[:, 0] - laser.l) - laser.theta
-        old = old[np.abs(np.arctan2(np.sin(bearing), np.cos(bearing))) > laser.fov / 2]
+        bearing = wrap_angle(np.arctan2(old[:, 1] - laser.w, old[:, 0] - laser.l) - laser.theta)
+        old = old[np.abs(bearing) > laser.fov / 2]
         # out of view, one point per cell is memory enough and bounds it whatever the chair
         # does: the one remembered longest (first in the memory), so that it moves on with
         # the chair's motion instead of being replaced, tick after tick, by the point that has
@@ -640,8 +640,7 @@ class SharedController:
             o_space = disc_clearance(self.robot.footprint, to_robot_frame(g.laser, f.o_center), f.o_radius)
             o_vel = to_robot_frame(g.laser, f.velocity) - to_robot_frame(g.laser, (0.0, 0.0))
         p_vel = None if people is None else np.asarray(obs.people, dtype=float)[:, 2:4]
-        walls = disc_clearance(self.robot.footprint,
-                               nearest_obstacles(self.robot.footprint, self._laser_points, g.social.obstacle_reach), 0.0)
+        _, walls = nearest_obstacles(self.robot.footprint, self._laser_points, g.social.obstacle_reach)
         levels = group_qp_levels(u_r, people, p_vel, o_space, o_vel, g.social, obstacles=walls)
         u = self._qp(solve_hqp(levels, *box, c.solver, warm=self._warm), diag)
         return u, (np.abs(u - u_r) > 1e-6).astype(float), zero, diag

@@ -163,11 +163,12 @@ def test_laser_scan_hits_the_nearest_wall_within_its_view_and_range():
 def test_nearest_obstacles_keeps_one_point_per_sector_within_reach():
     wall = np.column_stack([np.linspace(-3, 3, 601), np.full(601, -0.6)])  # a wall along the right side
     far = np.array([[0.0, 4.0]])
-    kept = nearest_obstacles(FP, np.vstack([wall, far]), reach=1.0, sectors=24)
+    kept, clearance = nearest_obstacles(FP, np.vstack([wall, far]), reach=1.0, sectors=24)
     sector = np.floor((np.arctan2(kept[:, 1], kept[:, 0]) + np.pi) / (2 * np.pi) * 24)
     assert len(np.unique(sector)) == len(kept)  # one per sector
     assert not np.any(np.all(kept == far, axis=1))  # beyond reach
     d = disc_clearance(FP, kept, 0.0).d
+    np.testing.assert_array_equal(clearance.d, d)  # the clearances of the points returned
     assert np.all(d <= 1.0) and np.all(np.diff(d) >= 0)  # nearest first
     # the nearest point of the whole wall is among them: the side's 0.25 m
     assert d[0] == pytest.approx(0.6 - 0.35, abs=1e-9)
