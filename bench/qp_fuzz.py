@@ -1,8 +1,23 @@
-"""Benchmark (not a test): the constraint-satisfaction properties of tests/test_hqp.py on many
-random cases (default 100,000). Prints one JSON object with the count of violations of each
-property, which must all be zero.
+"""Benchmark (not a test): the strict-priority QP against references it did not write, and
+its constraint-satisfaction properties, on many random cases (default 100,000). Prints one
+JSON object.
 
-    python bench/qp_fuzz.py [N] [SEED]
+    python bench/qp_fuzz.py [N] [SEED] [--others M]
+
+Cases come from ``tests/hqp_reference.random_case``: m in {2, 3, 6, 7, 12} commands, 1 to 4
+levels of equality rows, interval rows or both, full or deficient rank, levels scaled over
+four orders of magnitude, boxes far (inactive) or tight (active). Where every row is an
+equality and the box is far (and does not bind it), the reference is the closed-form
+elimination optimum; elsewhere
+an independent cascade holding levels by elimination with other solvers (proxqp, and
+clarabel where proxqp refuses a level). ``wrong`` counts results marked optimal that are
+lexicographically worse than the reference (``lexicographically_worse``: by more than 1e-6
+relative, the reference not worse above); ``wrong_well_conditioned`` those among hierarchies
+whose levels' free rows have a condition number below 1e6 (beyond it, rounding at one level
+can move the next one's optimum by more than the tolerance, in any implementation);
+``not_optimal`` results whose status says a level was not solved (honest, not wrong). The
+default solver runs on every case with its fallbacks, each solver alone on the first M
+(default 20,000).
 """
 
 from __future__ import annotations
@@ -10,69 +25,84 @@ from __future__ import annotations
 import json
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from qpctl.hqp import solve_hqp
-from qpctl.robot import Limits
-from qpctl.task import equality, interval, track
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from hqp_reference import (  # noqa: E402
+    conditioning, elimination_optimum, level_scale, lexicographically_worse, random_case, reference_cascade,
+)
+
+from qpctl.hqp import DEFAULT_SOLVER, SOLVERS, solve_hqp  # noqa: E402
+from qpctl.task import track  # noqa: E402
+
+WELL_CONDITIONED = 1e6
 
 
-def random_box(rng):
-    lo = np.array([rng.uniform(-1, 0), rng.uniform(-2, 0)])
-    hi = lo + np.array([rng.uniform(0.05, 2), rng.uniform(0.05, 3)])
-    lim = Limits(lo, hi, np.array([rng.uniform(0.05, 3), rng.uniform(0.05, 5)]))
-    return lim.level0_box(rng.uniform(-3, 3, 2) * np.array([1, 4 / 3]), rng.uniform(0.01, 0.2))
+def judge(levels, lo, hi, kind, rng):
+    """The reference's residuals and scales for one case, or None when the reference fails."""
+    u, res = elimination_optimum(levels, lo.size) if kind == "equality_free" else (None, None)
+    if u is None or np.any(u < lo) or np.any(u > hi):  # (a far box can still bind a huge optimum)
+        for solver in ("proxqp", "clarabel"):  # the second where the first refuses a level
+            try:
+                u, res = reference_cascade(levels, lo, hi, solver)
+                break
+            except RuntimeError:
+                continue
+        else:
+            return None
+    return res, [level_scale(lv, u) for lv in levels], u
 
 
-def random_task(rng, name):
-    k = int(rng.integers(1, 4))
-    A = rng.uniform(-3, 3, (k, 2)) * (rng.uniform(size=(k, 2)) > 0.1)  # some exact zeros
-    b = rng.uniform(-2, 2, k)
-    w = rng.uniform(0.1, 10, k)
-    kind = rng.integers(3)
-    if kind == 0:
-        return equality(name, A, b, w)
-    if kind == 1:
-        return interval(name, A, b, np.inf, w)
-    width = rng.uniform(0, 1, k)
-    return interval(name, A, b - width, b + width, w)
-
-
-def residuals(levels, u):
-    return [float(np.sqrt(np.concatenate([t.weights for t in lv]) @ np.concatenate([t.violation(u) for t in lv]) ** 2))
-            for lv in levels]
+def properties(r, levels, lo, hi, rng, bad):
+    """Level 0, priority against the levels alone, the user in full control, determinism."""
+    if np.any(r.u < lo - 1e-9) or np.any(r.u > hi + 1e-9):
+        bad["level0"] += 1
+    v_op = rng.uniform(-2, 2, lo.size)
+    if np.max(np.abs(solve_hqp([[track("user", v_op)]], lo, hi).u - np.clip(v_op, lo, hi))) > 1e-7:
+        bad["user_full_control"] += 1
+    if not np.array_equal(solve_hqp(levels, lo, hi).u, r.u):
+        bad["determinism"] += 1
 
 
 def main() -> None:
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 100_000
-    rng = np.random.default_rng(int(sys.argv[2]) if len(sys.argv) > 2 else 0)
-    bad = {"level0": 0, "priority": 0, "user_full_control": 0, "failed_solves": 0, "determinism": 0}
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    n = int(args[0]) if args else 100_000
+    seed = int(args[1]) if len(args) > 1 else 0
+    others = int(sys.argv[sys.argv.index("--others") + 1]) if "--others" in sys.argv else 20_000
+    rng = np.random.default_rng(seed)
+    prop_rng = np.random.default_rng(seed + 1)
+    keys = [f"{DEFAULT_SOLVER}+fallbacks"] + list(SOLVERS)
+    count = {k: dict(cases=0, wrong=0, wrong_well_conditioned=0, not_optimal=0, fallbacks=0) for k in keys}
+    bad = {"level0": 0, "user_full_control": 0, "determinism": 0, "reference_failed": 0}
+    kinds = {"equality_free": 0, "general": 0}
     t0 = time.perf_counter()
     for i in range(n):
-        lo, hi = random_box(rng)
-        levels = [[random_task(rng, f"l{p}t{j}") for j in range(int(rng.integers(1, 3)))]
-                  for p in range(int(rng.integers(1, 4)))]
-        # half the time the lower task is a user track: solved in closed form when its optimum
-        # meets the higher rows (the shortcut of solve_hqp), by the cascade otherwise
-        extra = (track("user", rng.uniform(-2, 2, 2), rng.uniform(0.1, 10, 2)) if rng.uniform() < 0.5
-                 else random_task(rng, "extra"))
-        a = solve_hqp(levels, lo, hi)
-        b = solve_hqp(levels + [[extra]], lo, hi)
-        if not (a.ok and b.ok):
-            bad["failed_solves"] += 1
+        levels, lo, hi, kind = random_case(rng)
+        ref = judge(levels, lo, hi, kind, rng)
+        if ref is None:
+            bad["reference_failed"] += 1
             continue
-        for r in (a, b):
-            if np.any(r.u < lo - 1e-9) or np.any(r.u > hi + 1e-9):
-                bad["level0"] += 1
-        if any(y > x + 1e-9 + 1e-7 * x for x, y in zip(residuals(levels, a.u), residuals(levels, b.u))):
-            bad["priority"] += 1
-        v_op = rng.uniform(-2, 2, 2)
-        if np.max(np.abs(solve_hqp([[track("user", v_op)]], lo, hi).u - np.clip(v_op, lo, hi))) > 1e-7:
-            bad["user_full_control"] += 1
-        if i % 100 == 0 and not np.array_equal(solve_hqp(levels, lo, hi).u, a.u):
-            bad["determinism"] += 1
-    print(json.dumps({"benchmark": "qp_fuzz", "cases": n, "violations": bad,
+        kinds[kind] += 1
+        res, scales, _ = ref
+        well = conditioning(levels, lo.size) < WELL_CONDITIONED
+        for key in keys:
+            if key in SOLVERS and i >= others:
+                continue
+            solver, fallback = (DEFAULT_SOLVER, None) if "+" in key else (key, ())
+            r = solve_hqp(levels, lo, hi, solver, **({} if fallback is None else {"fallback": fallback}))
+            c = count[key]
+            c["cases"] += 1
+            c["fallbacks"] += bool(r.fallbacks)
+            if not r.ok:
+                c["not_optimal"] += 1
+            elif lexicographically_worse([lv.residual for lv in r.levels], res, scales):
+                c["wrong"] += 1
+                c["wrong_well_conditioned"] += well
+            if "+" in key and i % 10 == 0:
+                properties(r, levels, lo, hi, prop_rng, bad)
+    print(json.dumps({"benchmark": "qp_fuzz", "cases": n, "kinds": kinds, "per_solver": count, "violations": bad,
                       "seconds": round(time.perf_counter() - t0, 1)}))
 
 

@@ -10,7 +10,7 @@ not seen fades its task out (over ``fade_time``) with a fault, without stopping 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,6 +25,7 @@ from .blend.analytic import (
     projection_blend,
 )
 from .checks import non_negative, positive
+from .corridor_limits import CorridorMargins, theta_m_limits
 from .features.corridor import CorridorFeatures, corridor_jacobian, desired_theta_m
 from .features.doorpost import DoorpostFeature, doorpost_points
 from .frames import Mount, wrap_angle
@@ -41,11 +42,12 @@ from .laws import (
     doorway_passing,
     doorway_passing_printed,
 )
-from .robot import Unicycle
+from .robot import Footprint, Unicycle
 from .features.group import GroupFeatures, to_robot_frame
 from .laws import (
     OPEN_LOOP_OMEGA,
     GroupJoiningParams,
+    GroupStackParams,
     group_joining_stack,
     group_orbit,
     group_qp_levels,
@@ -59,6 +61,7 @@ Array = NDArray[np.float64]
 X_F_AT_INFINITY = 1e3
 WALL_MODES = ("qp", "qp_mpc")  # the modes whose wall rows use the corridor pose
 FEATURE_MARGIN = 0.01  # qp mode: features are kept this far inside their hard limits (x_f, rad)
+DOORPOST_CLEARANCE = 0.1  # m, side clearance the corrected doorway law keeps from the doorpost (ours)
 INTIMATE_ZONE = 0.45  # m, Hall's intimate distance (5.2)
 OBSTACLE_CELL = 0.05  # m: the laser's remembered obstacle points keep one per cell of this side
 
@@ -97,7 +100,9 @@ class CorridorAssist:
     """Assisted corridor following (4.1): intervals of (4.3) for x_f and theta_m, gain lambda.
     ``plain_inverse`` replaces the continuous inverse (4.4) by pinv(H J) H of (4.1), for
     comparison only. The theta_m default is 4.1.5's own numbers with its lower labels put
-    right; ``sim.config`` derives the interval from the footprint instead (the default)."""
+    right; :meth:`ControllerConfig.for_robot` (which ``sim.config`` calls) derives the interval
+    from the footprint, the corridor camera and the width by (4.11)-(4.12) instead
+    (:mod:`qpctl.corridor_limits`)."""
 
     x_f: Interval = Interval(-0.9, -0.3, 0.3, 0.9)
     theta_m: Interval = Interval(-0.8, -0.55, -0.2, 0.3)
@@ -157,6 +162,55 @@ class ControllerConfig:
         a = self.corridor_assist
         if not positive(a.metric, a.lam, a.interval_gain):
             raise ValueError("corridor_assist: metric weights, lam and interval_gain must be positive")
+
+    @classmethod
+    def for_robot(
+        cls,
+        footprint: Footprint,
+        corridor_mount: Mount,
+        door_mount: Mount,
+        corridor_width: float,
+        *,
+        laser: Mount | None = None,
+        margins: CorridorMargins = CorridorMargins(),
+        theta_m: Interval | None = None,
+        doorpost_clearance: float | None = DOORPOST_CLEARANCE,
+        **fields,
+    ) -> "ControllerConfig":
+        """The configuration of a robot, with what depends on its geometry computed from it.
+
+        ``footprint``: the robot's; ``corridor_mount`` / ``door_mount``: the controller's models of
+        the corridor and door cameras; ``corridor_width`` [m]: the corridor width the controller
+        assumes (estimated at the start, 4.1.5); ``laser``: the group sensor (group_joining).
+        ``fields``: any other field of the config (task, mode, dt, gains, ...), defaults otherwise.
+
+        Computed here:
+
+        * ``corridor_assist.theta_m``: (4.11)-(4.12) with the corrections of
+          :mod:`qpctl.corridor_limits`, from ``margins``, unless ``theta_m`` is given;
+          ``corridor_assist.width`` is ``corridor_width`` (the rest of ``corridor_assist``,
+          e.g. x_f and lam, comes from the ``corridor_assist`` field or its defaults);
+        * ``theta_m_star``: from the corridor camera's extrinsics (3.2.4) unless given;
+        * ``doorway_law.min_radius``: half the footprint's width plus ``doorpost_clearance``
+          (None: the ``doorway_law`` field's own min_radius is kept);
+        * ``group``: with ``laser``, and no ``group`` field, the defaults for that sensor (its mount,
+          and k1 = fov / 120 of (6.15) from its field of view).
+
+        Raises ValueError (a message naming the key) on a bad value, as the constructor does.
+        """
+        assist = fields.pop("corridor_assist", None) or CorridorAssist()
+        if theta_m is None:
+            theta_m = Interval(*theta_m_limits(corridor_width, corridor_mount, footprint, margins))
+        fields["corridor_assist"] = replace(assist, theta_m=theta_m, width=corridor_width)
+        if fields.get("theta_m_star") is None:
+            fields["theta_m_star"] = desired_theta_m(corridor_mount)
+        law = fields.pop("doorway_law", None) or DoorwayLawParams()
+        if doorpost_clearance is not None:
+            law = replace(law, min_radius=footprint.width / 2 + doorpost_clearance)
+        fields["doorway_law"] = law
+        if laser is not None and fields.get("group") is None:
+            fields["group"] = GroupJoiningParams(laser=laser, stack=GroupStackParams(fov=laser.fov))
+        return cls(corridor_mount=corridor_mount, door_mount=door_mount, **fields)
 
 
 @dataclass(frozen=True)
@@ -321,8 +375,9 @@ class SharedController:
 
     def _qp(self, result: HQPResult, diag: dict[str, float]) -> Array:
         """The QP's command, or the safe command when the solve failed."""
-        if not result.ok:
-            raise _Unsafe(f"qp_{result.status}")
+        if not result.ok:  # a level not solved: the safe command, and the fault names the level
+            kind, level = result.status.split(":")[:2]  # "truncated: level 3: why" -> qp_truncated_level_3
+            raise _Unsafe(f"qp_{kind}_{level.strip().replace(' ', '_')}")
         self._warm = result.warm
         diag["solve_us"] = result.solve_time * 1e6
         for i, level in enumerate(result.levels):

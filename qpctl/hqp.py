@@ -1,20 +1,28 @@
-"""Lexicographic (strict-priority) QP over qpsolvers: the cascade of Kanoun et al. 2011.
+"""Lexicographic (strict-priority) QP over qpsolvers: the cascade of Kanoun et al. 2011 with
+levels held by elimination, as in Escande, Mansard and Wieber (IJRR 2014).
 
-Level 0 is the hard box lo <= u <= hi (the velocity bounds intersected with the rate bounds
-around u_prev, :meth:`qpctl.robot.Limits.level0_box`, never empty). Level p >= 1 is a list of
-tasks; with one slack w_i per row it solves
+Level 0 is hard: the box lo <= u <= hi (the velocity bounds intersected with the rate bounds
+around u_prev, :meth:`qpctl.robot.Limits.level0_box`), plus optional coupled rows G u <= h of
+the robot (wheel speeds, curvature). Level p >= 1 is a list of tasks; with one slack w_i per
+interval row it solves
 
-    min  sum_i rho_i w_i^2 + eps ||u||^2        (rho scaled so that its largest is 1)
-    s.t. lo <= u <= hi,  lower_i <= a_i u - w_i <= upper_i   (rows of level p),
-         every row of a higher level kept within its optimal slack (plus a tolerance),
+    min  sum_i rho_i w_i^2 (+ eps ||u||^2 on the directions the level leaves free)
+    s.t. u = u_p + N z,  level 0,  held inequality rows,  lower_i <= a_i u - w_i <= upper_i
 
-so a lower level can never make a higher one worse: a higher row that was met stays met (as an
-inequality, not an equality, which leaves lower levels the freedom an interval allows), and
-one that could not be met keeps the violation it had. The holds carry a tolerance for the
-solvers' accuracy; a level whose solution still raises a higher level's residual r by more
-than PRIORITY_ABS + PRIORITY_REL r is rejected and the cascade keeps the higher command. ``eps`` (REGULARISATION) only makes each
-level's solution unique: it acts only on the directions the level leaves free (curvature
-below WEAK_CURVATURE), so a level that fixes u is solved without bias.
+over (z, w) (rho scaled so that its largest is 1; an equality row's slack is a_i u - b_i,
+in the objective). u_p is the command of the levels above and N an orthonormal basis of the
+directions they leave free. After the level, its rows are held at the optimum:
+
+- its equality rows, and the interval rows it could not meet (nonzero slack), exactly, by
+  elimination: N <- N null(A_fixed N), from an SVD (a rank-revealing factorisation). This is
+  what keeps the cascade exact at every size: a met equality held as a thin slab of
+  inequalities leaves the levels below a sliver that active-set solvers misjudge.
+- the interval rows it meets, as inequalities at their bounds (or at the value they have, if
+  the solver left them a rounding error outside).
+
+z = 0 (the higher levels' command) is always feasible, so a level can only fail numerically.
+A level whose solution still raises a higher level's residual r by more than PRIORITY_ABS +
+PRIORITY_REL r is refused: the cascade keeps the higher command and says so in ``status``.
 """
 
 from __future__ import annotations
@@ -24,14 +32,14 @@ import sys
 import time
 import warnings
 from contextlib import contextmanager, nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
 import qpsolvers
 import quadprog
-from qpsolvers.warnings import SparseConversionWarning
 from numpy.typing import ArrayLike, NDArray
+from qpsolvers.warnings import SparseConversionWarning
 
 from .task import Task
 
@@ -39,23 +47,45 @@ Array = NDArray[np.float64]
 
 REGULARISATION = 1e-11
 WEAK_CURVATURE = 1e-10  # a level's curvature below this (weights scaled to 1) counts as free
-SOLVERS = ("daqp", "quadprog", "osqp", "proxqp", "clarabel")
+EPS_FLOOR = 1e-14  # below this (curvature at most 1) a solver's factorisation loses P's definiteness
+HOLD_TOL = 1e-10  # a held inequality row (unit norm) may move this far: active-set solvers refuse
+# a feasible set that is a single point of many active rows, which exact holds can leave
+RANK_RTOL = 1e-9  # held rows (unit norm): singular values below this times the largest are zero
+FIXED_SLACK = 1e-9  # an interval row's slack beyond this (rows at unit norm) is held as an equality
+# the guarantee: a lower level never raises a higher one's residual r by more than
+# PRIORITY_ABS s + PRIORITY_REL r, s = sqrt(sum rho |a|^2) over the higher level's rows
+PRIORITY_ABS = 1e-9
+PRIORITY_REL = 5e-8
+
+
+@dataclass(frozen=True)
+class SolverSpec:
+    """How the cascade calls one solver: its options (tolerances tightened from the defaults,
+    which let a held row move by 1e-6 or call an infeasible point solved, osqp#273), whether
+    it takes a warm start, the slack (rows at unit norm) beyond which a row it leaves outside
+    its interval counts as not met (its accuracy), and whether it meets the exact-hierarchy
+    tests (``bench/qp_fuzz.py``); one that does not is refused for more than one level."""
+
+    options: dict = field(default_factory=dict)
+    warm_start: bool = False
+    slack_tol: float = FIXED_SLACK
+    strict: bool = True
+
+
+SOLVER_SPECS: dict[str, SolverSpec] = {
+    "quadprog": SolverSpec(),
+    # DAQP stops on the objective, whose 1e-12 is a slack of 1e-6, unless its proximal
+    # iterations run to a tight tolerance; it ignores a warm start (qpsolvers says so)
+    "daqp": SolverSpec(dict(primal_tol=1e-12, eps_prox=1e-6, eta_prox=1e-12)),
+    "osqp": SolverSpec(dict(eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_iter=20000, verbose=False),
+                       warm_start=True),
+    "proxqp": SolverSpec(dict(eps_abs=1e-10, eps_rel=0.0, verbose=False), warm_start=True),
+    "clarabel": SolverSpec(dict(tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10, verbose=False)),
+}
+SOLVERS = tuple(SOLVER_SPECS)
+SOLVER_OPTIONS = {name: spec.options for name, spec in SOLVER_SPECS.items()}
 DEFAULT_SOLVER = "quadprog"
 FALLBACK_SOLVERS = ("daqp", "quadprog", "clarabel")
-# how far a higher level's row may move beyond its optimal slack: the solvers' accuracy
-SLACK_ABS_TOL = 1e-10
-SLACK_REL_TOL = 1e-8
-# the guarantee: a lower level never raises a higher one's residual r by more than this
-PRIORITY_ABS = 5e-10
-PRIORITY_REL = 5e-8
-# tightened tolerances: OSQP at its defaults can call an infeasible point solved (osqp#273)
-SOLVER_OPTIONS = {
-    # DAQP's default primal tolerance (1e-6) lets a held row move by that much
-    "daqp": dict(primal_tol=1e-12),
-    "osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_iter=20000, verbose=False),
-    "proxqp": dict(eps_abs=1e-10, eps_rel=0.0, verbose=False),
-    "clarabel": dict(tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10, verbose=False),
-}
 
 
 @dataclass(frozen=True)
@@ -69,11 +99,16 @@ class LevelResult:
 class HQPResult:
     u: Array
     levels: tuple[LevelResult, ...]
-    status: str  # "optimal", or "failed: <why>" (u is then the last good level's, or the box point nearest 0)
+    # "optimal": every level solved to its tolerance; "truncated: level k: <why>": level k and
+    # those below could not be solved, u is the levels above's command; "failed: level k:
+    # <why>" (k = 0 or 1): u is the box point nearest 0 (the controller's safe command then)
+    status: str
     solve_time: float  # seconds spent inside the solver calls
-    warm: tuple[Array, ...] = ()  # each level's primal solution, to warm-start the next tick
+    warm: tuple[Array, ...] = ()  # each level's primal solution (u, w), to warm-start the next tick
     unclipped: Array | None = None  # for a mixture of solutions: the mixture before level 0
-    truncated_at: int | None = None  # a level no solver could solve within the holds: from it on, kept
+    truncated_at: int | None = None  # the first level (1-based) not solved, when truncated
+    solved_by: tuple[str, ...] = ()  # per level: the solver that solved it, or how it was skipped
+    fallbacks: tuple[str, ...] = ()  # each refusal of a solver that another solver then made good
 
     @property
     def ok(self) -> bool:
@@ -154,9 +189,10 @@ def quiet_stdout():
 def _solve(P, q, G, h, solver: str, initvals) -> Array:
     if solver == "quadprog":
         return _quadprog(P, q, G, h)
+    spec = SOLVER_SPECS[solver]
     problem = qpsolvers.Problem(P, q, G, h)
-    kwargs = dict(SOLVER_OPTIONS.get(solver, {}))
-    if initvals is not None and solver in ("osqp", "proxqp", "daqp"):  # quadprog and clarabel have none
+    kwargs = dict(spec.options)
+    if initvals is not None and spec.warm_start:
         kwargs["initvals"] = initvals
     if solver in ("daqp", "proxqp"):
         sol = qpsolvers.solve_problem(problem, solver=solver, **kwargs)
@@ -186,88 +222,165 @@ def _quadprog(P, q, G, h) -> Array:
     return x
 
 
-def _solve_robustly(P, q, G, h, solver: str, initvals) -> Array:
-    """``solver`` first; an active-set solver can refuse a level whose feasible set is a sliver
-    (a higher level held at a vertex of the box), so the other dense solver and then an
-    interior-point one get a try before the level counts as failed."""
+def _solve_robustly(P, q, G, h, solver: str, initvals, fallback: Sequence[str]) -> tuple[Array, str, list[str]]:
+    """``solver`` first, then each of ``fallback``: an active-set solver can refuse a level
+    whose feasible set is a sliver (a vertex of the box), which another solver may still
+    solve. Returns the solution, the solver that found it and the refusals before it."""
     errors = []
-    for name in dict.fromkeys((solver,) + FALLBACK_SOLVERS):
+    for name in dict.fromkeys((solver, *fallback)):
         try:
-            return _solve(P, q, G, h, name, initvals if name == solver else None)
-        except Exception as exc:  # noqa: BLE001 - a solver's own exception is one more failure
+            return _solve(P, q, G, h, name, initvals if name == solver else None), name, errors
+        except Exception as exc:  # noqa: BLE001 - a solver's own exception is one more refusal
             errors.append(f"{name}: {exc}")
     raise SolverError("; ".join(errors))
 
 
-def _regularised(H: Array, eps: float) -> tuple[Array, bool]:
-    """H + eps on the directions H leaves (nearly) free only: a uniform eps I would bias a
-    level whose rows fix u, by eps / sigma_min^2 along a weak direction, for nothing. Also
-    says whether H leaves no direction free."""
+class _Held:
+    """What the levels above leave to the ones below: u = u + N z (N None: the identity) and
+    the held inequality rows C u <= d (unit rows, kept as blocks until a solve needs them)."""
+
+    def __init__(self, u: Array, N: Array | None, C: Array, d: Array):
+        self.u, self.N = u, N
+        self._C, self._d = [C], [d]
+
+    @property
+    def free(self) -> int:
+        return self.u.size if self.N is None else self.N.shape[1]
+
+    def rows(self) -> tuple[Array, Array]:
+        if len(self._C) > 1:
+            self._C, self._d = [np.concatenate(self._C)], [np.concatenate(self._d)]
+        return self._C[0], self._d[0]
+
+    def add_inequalities(self, A: Array, lower: Array, upper: Array) -> None:
+        """Hold l <= a u <= h for met rows (unit norm), at the value they have if the solver
+        left them a rounding error outside, so that z = 0 stays feasible, plus HOLD_TOL."""
+        y = A @ self.u
+        up, dn = np.isfinite(upper), np.isfinite(lower)
+        self._C += [A[up], -A[dn]]
+        self._d += [np.maximum(upper[up], y[up]) + HOLD_TOL, -np.minimum(lower[dn], y[dn]) + HOLD_TOL]
+
+    def add_equalities(self, A: Array) -> None:
+        """Hold a u at its value for the rows A (unit norm): restrict N to their null space."""
+        M = A if self.N is None else A @ self.N
+        if not M.size:
+            return
+        _, s, vt = np.linalg.svd(M)
+        rank = int(np.count_nonzero(s > RANK_RTOL * max(s[0], 1e-300)))
+        basis = vt[rank:].T
+        self.N = basis if self.N is None else self.N @ basis
+
+
+def _regularised(H: Array, eps: float, weak_below: float) -> tuple[Array, Array | None]:
+    """H + eps on the directions H leaves (nearly) free only, and the projector on those
+    directions (None when there are none): a uniform eps I would bias a level whose rows fix
+    u, by eps / sigma_min^2 along a weak direction, for nothing."""
     lam, V = np.linalg.eigh(H)
-    weak = lam < WEAK_CURVATURE
+    weak = lam < weak_below
     if not weak.any():
-        return H, True
-    return (V * (lam + np.where(weak, eps, 0.0))) @ V.T, False
-
-
-def _level_problem(A, l_, h_, rho, held_G, held_h, lo, hi, regularisation, diagonal=None):
-    """The QP of one level over x = (u, w): w are the slacks of its interval rows; its equality
-    rows enter the objective directly (their slack is a u - b), so the problem has no equality
-    constraints, which an active-set solver finds degenerate next to a tiny regularisation.
-    G is filled in place: stacking blocks costs more than the solve on problems this small.
-    ``diagonal`` = (num, den) gives the objective of a level of per-component tracking rows
-    (:func:`_separable`) directly: its curvature is diagonal, no eigen-decomposition needed."""
-    n = lo.size
-    eq = l_ == h_
-    inter = ~eq
-    k = 0 if diagonal is not None else int(inter.sum())
-    idx = np.arange(n)
-    if k == 0:
-        G = np.empty((held_G.shape[0] + 2 * n, n))
-        G[:held_G.shape[0]] = held_G
-        G[held_G.shape[0]:] = np.vstack([np.eye(n), -np.eye(n)]) if n != 2 else _BOX2
-        h = np.concatenate([held_h, hi, -lo])
-    else:
-        Ai, li, hi_ = A[inter], l_[inter], h_[inter]
-        up, dn = np.isfinite(hi_), np.isfinite(li)
-        n_up, n_dn, n_held = int(up.sum()), int(dn.sum()), held_G.shape[0]
-        G = np.zeros((n_held + n_up + n_dn + 2 * n, n + k))
-        G[:n_held, :n] = held_G
-        r = n_held
-        # l <= a u - w <= h: a u - w <= h and -a u + w <= -l, for the finite sides
-        G[r:r + n_up, :n] = Ai[up]
-        G[r + np.arange(n_up), n + np.flatnonzero(up)] = -1.0
-        r += n_up
-        G[r:r + n_dn, :n] = -Ai[dn]
-        G[r + np.arange(n_dn), n + np.flatnonzero(dn)] = 1.0
-        r += n_dn
-        # the box as rows (the slacks are unbounded): cheaper than qpsolvers' bound conversion
-        G[r + idx, idx] = 1.0
-        G[r + n + idx, idx] = -1.0
-        h = np.concatenate([held_h, hi_[up], -li[dn], hi, -lo])
-    P = np.zeros((n + k, n + k))
-    q = np.zeros(n + k)
-    if diagonal is not None:
-        num, den = diagonal
-        weak = den < WEAK_CURVATURE
-        P[idx, idx] = den + regularisation * weak
-        q[:n] = -num
-        full_rank = not weak.any()
-    elif eq.any():
-        Ae, be, re = A[eq], l_[eq], rho[eq]
-        P[:n, :n], full_rank = _regularised((Ae.T * re) @ Ae, regularisation)
-        q[:n] = -(Ae.T * re) @ be
-    else:
-        P[idx, idx], full_rank = regularisation, False
-    if k:
-        P[n + np.arange(k), n + np.arange(k)] = rho[inter]
-    # equalities alone that fix every component: the levels below cannot move u (but within
-    # the hold tolerance), so they need not be solved
-    return P, q, G, h, full_rank and k == 0
+        return H, None
+    Vw = V[:, weak]
+    # (a weak eigenvalue may come out of the rounding slightly negative)
+    return (V * np.where(weak, np.maximum(lam, 0.0) + eps, lam)) @ V.T, Vw @ Vw.T
 
 
 _BOX2 = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
 _NO_PRIMAL = np.zeros(0)  # the warm start of a level that needed no solve
+
+
+def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal=None):
+    """The QP of one level over x = (z, w), u = held.u + N z; w are the slacks of its
+    interval rows. Equality rows enter the objective directly (their slack is a u - b), so the
+    problem has no equality constraints, which an active-set solver finds degenerate next to a
+    tiny regularisation. ``diagonal`` = (num, den) gives the objective of a level of
+    per-component tracking rows (:func:`_separable`, N the identity) with no eigen-decomposition.
+    The regularisation is eps ||u||^2, not eps ||z||^2: among equal optima, the least command.
+    It and the curvature that counts as free scale with the level's smallest weight: a row
+    weighted 1e-9 of the largest must not trade its slack for a smaller command."""
+    u, N = held.u, held.N
+    least = float(rho.min())
+    eps, weak_below = max(regularisation * least, EPS_FLOOR), WEAK_CURVATURE * least
+    n, r = u.size, held.free
+    C, d = held.rows()
+    if N is None:
+        box = np.vstack([np.eye(n), -np.eye(n)]) if n != 2 else _BOX2
+        CN, AN = C, A
+    else:
+        box = np.vstack([N, -N])
+        CN, AN = C @ N, A @ N
+    # (the box too gets HOLD_TOL, for the same reason; the level's solution is then clipped)
+    box_h = np.concatenate([hi - u, u - lo]) + HOLD_TOL
+    y = A @ u
+    eq = l_ == h_
+    inter = ~eq
+    k = 0 if diagonal is not None else int(np.count_nonzero(inter))
+    if k:
+        Ai, li, hi_, yi = AN[inter], l_[inter], h_[inter], y[inter]
+        up, dn = np.isfinite(hi_), np.isfinite(li)
+        n_up, n_dn = int(up.sum()), int(dn.sum())
+        # l <= a u - w <= h: (a N) z - w <= h - a u and -(a N) z + w <= a u - l, finite sides
+        rows = np.zeros((n_up + n_dn, r + k))
+        rows[:n_up, :r] = Ai[up]
+        rows[np.arange(n_up), r + np.flatnonzero(up)] = -1.0
+        rows[n_up:, :r] = -Ai[dn]
+        rows[n_up + np.arange(n_dn), r + np.flatnonzero(dn)] = 1.0
+        G = np.vstack([np.hstack([CN, np.zeros((CN.shape[0], k))]), rows,
+                       np.hstack([box, np.zeros((box.shape[0], k))])])
+        h = np.concatenate([np.maximum(d - C @ u, 0.0), (hi_ - yi)[up], (yi - li)[dn], box_h])
+    else:
+        G = np.vstack([CN, box]) if CN.shape[0] else box
+        h = np.concatenate([np.maximum(d - C @ u, 0.0), box_h]) if CN.shape[0] else box_h
+    if N is not None:
+        # rows at unit norm: a box row nearly orthogonal to the free directions (norm 1e-8) is
+        # otherwise taken for a violated one by the solvers; a zero one constrains nothing
+        norm = np.sqrt(np.einsum("ij,ij->i", G, G))
+        live = norm > 1e-12
+        G, h = G[live] / norm[live, None], h[live] / norm[live]
+    P = np.zeros((r + k, r + k))
+    q = np.zeros(r + k)
+    idx = np.arange(r)
+    Nu = u if N is None else N.T @ u  # for eps ||u||^2 = eps ||u_p + N z||^2
+    if diagonal is not None:
+        num, den = diagonal
+        curv = den + eps * (den < weak_below)
+        P[idx, idx] = curv
+        q[:r] = curv * u - num
+    elif eq.any():
+        Ae, be, re = AN[eq], l_[eq] - y[eq], rho[eq]
+        P[:r, :r], weak = _regularised((Ae.T * re) @ Ae, eps, weak_below)
+        q[:r] = -(Ae.T * re) @ be
+        if weak is not None:
+            q[:r] += eps * (weak @ Nu)
+    else:
+        P[idx, idx] = eps
+        q[:r] = eps * Nu
+    if k:
+        P[r + np.arange(k), r + np.arange(k)] = rho[inter]
+    return P, q, G, h
+
+
+def _unit_rows(A, l_, h_):
+    """The rows at unit norm (bounds scaled alike), and which rows are not zero."""
+    norm = np.sqrt(np.einsum("ij,ij->i", A, A))
+    live = norm > 1e-12
+    norm = np.where(live, norm, 1.0)
+    return A / norm[:, None], l_ / norm, h_ / norm, live
+
+
+def _hold(held: _Held, A, l_, h_, slack: Array | None, slack_tol: float) -> None:
+    """Hold a level at its optimum (rows at unit norm): equality rows and rows with a slack
+    beyond ``slack_tol`` exactly, met interval rows as inequalities. ``slack`` None: a level
+    of interval rows met as they are. (A row with a slack held as an inequality at the value
+    it has would be exact too, its slack being the least the level allows, but as a sliver.)"""
+    live = A.any(axis=1)
+    if slack is None:
+        held.add_inequalities(A[live], l_[live], h_[live])
+        return
+    fixed = live & ((l_ == h_) | (np.abs(slack) > slack_tol))
+    met = live & ~fixed
+    held.add_inequalities(A[met], l_[met], h_[met])
+    if fixed.any():
+        held.add_equalities(A[fixed])
 
 
 def solve_hqp(
@@ -278,146 +391,170 @@ def solve_hqp(
     regularisation: float = REGULARISATION,
     warm: Sequence[Array] = (),
     trace: list | None = None,
+    coupled: tuple[ArrayLike, ArrayLike] | None = None,
+    fallback: Sequence[str] = FALLBACK_SOLVERS,
 ) -> HQPResult:
-    """Solve the levels in order under the box lo <= u <= hi (level 0).
+    """Solve the levels in order under level 0: the box lo <= u <= hi and, when given, the
+    coupled rows ``coupled`` = (G, h), G u <= h (their intersection must not be empty).
 
-    Empty levels are skipped. Components the box pins (lo == hi, as when level 0 collapses to
-    the fallback point) are substituted before solving. The returned u is always inside the
-    box: on a solver failure it is the box point nearest the origin, or the last level's
-    solution, and ``status`` says what failed (the controller then falls back to its safe
-    command). ``trace``, when given, receives (P, q, G, h, solved) for each level the cascade
+    Empty levels are skipped. The returned u is always in level 0. ``status`` is "optimal"
+    only when every level was solved to its tolerance (see :class:`HQPResult`); ``solved_by``
+    names the solver of each level ("held": met as it was, "shortcut": closed form, "fixed":
+    the levels above leave it no freedom, "": not solved), and ``fallbacks`` each refusal of
+    ``solver`` that a solver of ``fallback`` made good (pass ``fallback=()`` to use ``solver``
+    alone). ``trace``, when given, receives (P, q, G, h, solved) for each level the cascade
     reaches: the problem of each solver call (solved True), and the problem a plain cascade
     would solve at a level the second shortcut below skips (False), so that a benchmark can
     time the bare solves of the very same problems (the first shortcut records nothing).
 
     Two exact shortcuts skip solver calls. The last level's own optimum in the box, when it is
-    per-component tracking and meets every higher row, is the lexicographic optimum. And a
-    level of interval rows (not the last) that the current command already meets has optimal
-    slack 0: its rows are held as they are, with no solve (any zero-slack point is as good as
-    another to the levels below, which are solved under the same holds).
+    per-component tracking and meets every higher row (and the coupled rows), is the
+    lexicographic optimum. And a level of interval rows (not the last) that the current command
+    already meets has optimal slack 0: its rows are held as they are, with no solve (any
+    zero-slack point is as good as another to the levels below, which are solved under the
+    same holds).
     """
-    if solver not in SOLVERS:
+    spec = SOLVER_SPECS.get(solver)
+    if spec is None:
         raise ValueError(f"solver {solver!r} is not one of {', '.join(SOLVERS)}")
+    unknown = [f for f in fallback if f not in SOLVER_SPECS]
+    if unknown:
+        raise ValueError(f"fallback solvers {unknown} are not among {', '.join(SOLVERS)}")
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
-    u = np.minimum(np.maximum(0.0, lo), hi)
     stack = _Stack.of(levels)
+    if not spec.strict and stack is not None and len(stack.starts) > 1:
+        raise ValueError(f"solver {solver!r} does not keep strict priorities exact (bench/qp_fuzz.py): "
+                         f"use one of {', '.join(s for s, v in SOLVER_SPECS.items() if v.strict)}")
+    C0, d0 = _level0_rows(coupled, lo.size)
+    u = np.minimum(np.maximum(0.0, lo), hi)
+    spent = 0.0
+    if C0.shape[0] and (C0 @ u > d0).any():
+        try:
+            t0 = time.perf_counter()
+            u = _nearest_in_level0(lo, hi, C0, d0, solver, fallback)
+        except SolverError as exc:
+            return HQPResult(u, (), f"failed: level 0: {exc}", time.perf_counter() - t0)
+        spent = time.perf_counter() - t0
     if stack is None:
-        return HQPResult(u, (), "optimal", 0.0)
+        return HQPResult(u, (), "optimal", spent)
     last = len(stack.starts) - 1
-    upper_rows = stack.bounds(last)[0]  # the rows above the last level
     has_eq = np.logical_or.reduceat(stack.lower == stack.upper, stack.starts)
     diagonal = _separable(stack.level(last))
     # (an equality row above is met by the last level's optimum only by chance: not worth trying)
     if diagonal is not None and not has_eq[:last].any():
         u_sep = np.minimum(np.maximum(diagonal[0] / (diagonal[1] + regularisation), lo), hi)
         w = stack.slack(u_sep)
-        if not w[:upper_rows].any():
+        if not w[:stack.bounds(last)[0]].any() and not (C0 @ u_sep > d0).any():
             # each higher level is at its best (zero residual) and the last at its optimum over
             # a larger set (the usual tick: nothing is near its limit)
-            return HQPResult(u_sep, stack.results(w), "optimal", 0.0)
+            return HQPResult(u_sep, stack.results(w), "optimal", spent, solved_by=("held",) * last + ("shortcut",))
+    return _cascade(stack, lo, hi, C0, d0, u, solver, fallback, regularisation, warm, trace, diagonal, spent)
+
+
+def _cascade(stack, lo, hi, C0, d0, u, solver, fallback, regularisation, warm, trace, diagonal, spent) -> HQPResult:
+    """The levels one after another (see the module's docstring)."""
+    spec = SOLVER_SPECS[solver]
     free = hi - lo > 1e-12
-    all_free = bool(free.all())
-    if all_free:
-        n, lo_f, hi_f = lo.size, lo, hi
-    else:
-        pinned = np.where(free, 0.0, lo)
-        n, lo_f, hi_f = int(free.sum()), lo[free], hi[free]
-    held_G, held_h = np.zeros((0, n)), np.zeros(0)
+    # components the box pins (level 0 collapsed to the fallback point) are held from the start
+    held = _Held(u, None if free.all() else np.eye(lo.size)[:, free], C0, d0)
+    last = len(stack.starts) - 1
+    has_eq = np.logical_or.reduceat(stack.lower == stack.upper, stack.starts)
     best = np.zeros(last + 1)  # each solved level's own optimal residual
-    truncated = None
     primal: list[Array] = []
-    spent = 0.0
+    solved_by: list[str] = []
+    refusals: list[str] = []
     w_u = stack.slack(u)  # every row's slack at the current command
-
-    def rows(s: int, e: int) -> tuple[Array, Array, Array]:
-        A, l_, h_ = stack.A[s:e], stack.lower[s:e], stack.upper[s:e]
-        if all_free:
-            return A, l_, h_
-        shift = A @ pinned
-        return A[:, free], l_ - shift, h_ - shift
-
-    unheld = None  # first row of the levels met as they came, whose rows are not held yet
+    status, truncated = "optimal", None
+    # what a move of u by one unit does to each level's residual: the holds' tolerances are
+    # in u, so the guarantee's absolute part is too
+    scale = np.sqrt(np.add.reduceat(stack.rho * np.einsum("ij,ij->i", stack.A, stack.A), stack.starts))
     for p in range(last + 1):
         s, e = stack.bounds(p)
-        if p < last and not has_eq[p] and not w_u[s:e].any():
-            primal.append(_NO_PRIMAL)
-            if trace is not None:  # what a plain cascade would solve here, for the benchmarks' floor
-                above = (held_G, held_h) if unheld is None else _hold(*rows(unheld, s), stack.rho[unheld:s], None,
-                                                                      held_G, held_h)
-                rho = stack.rho[s:e]
-                trace.append(_level_problem(*rows(s, e), rho / rho.max(), *above, lo_f, hi_f, regularisation)[:4]
-                             + (False,))
-            unheld = s if unheld is None else unheld
-            continue
-        if unheld is not None:  # held together: one call for consecutive met levels
-            held_G, held_h = _hold(*rows(unheld, s), stack.rho[unheld:s], None, held_G, held_h)
-            unheld = None
-        A, l_, h_ = rows(s, e)
-        rho = stack.rho[s:e]
-        if n:
-            P, q, G, h, determined = _level_problem(A, l_, h_, rho / rho.max(), held_G, held_h, lo_f, hi_f,
-                                                    regularisation, diagonal if p == last and all_free else None)
-            if trace is not None:
-                trace.append((P, q, G, h, True))
-            init = warm[p] if p < len(warm) and warm[p].shape == q.shape else None
-            t0 = time.perf_counter()
-            try:
-                x = _solve_robustly(P, q, G, h, solver, init)
-            except SolverError as exc:
-                if p == 0:
-                    return HQPResult(u, (), f"failed: level 1: {exc}", spent + time.perf_counter() - t0)
-                # every solver refused a level whose feasible set is a sliver of the holds (a
-                # degenerate vertex): the higher levels' command satisfies all of them, keep it
-                spent += time.perf_counter() - t0
-                truncated = p + 1
-                break
-            spent += time.perf_counter() - t0
-            cand = np.minimum(np.maximum(x[:n], lo_f), hi_f)
-            if not all_free:
-                full = pinned.copy()
-                full[free] = cand
-                cand = full
-            w = stack.slack(cand)
-            if p and (stack.residuals(w)[:p] > best[:p] * (1.0 + PRIORITY_REL) + PRIORITY_ABS).any():
-                # the solver's accuracy let this level push a higher one past its hold: keep
-                # the higher levels' command, so that priorities stay strict
-                break
-            u, w_u = cand, w
-            primal.append(x)
-            if determined:
-                break
-        if p == last:
+        # rows at unit norm, weights scaled so that the largest is 1: the level's curvature is
+        # then at most 1 whatever the rows' scale, which the regularisation and the solvers'
+        # tolerances are measured against
+        A, l_, h_, live = _unit_rows(stack.A[s:e], stack.lower[s:e], stack.upper[s:e])
+        rho = stack.rho[s:e] * np.where(live, np.einsum("ij,ij->i", stack.A[s:e], stack.A[s:e]), 1.0)
+        rho = rho / rho.max()
+        if held.free == 0:
+            solved_by += ["fixed"] * (last + 1 - p)
             break
-        slack = w_u[s:e]
-        best[p] = float(np.sqrt(rho @ (slack * slack)))
-        held_G, held_h = _hold(A, l_, h_, rho, slack, held_G, held_h)
-    return HQPResult(u, stack.results(w_u), "optimal", spent, tuple(primal), truncated_at=truncated)
+        if p < last and not has_eq[p] and not w_u[s:e].any():
+            if trace is not None:  # what a plain cascade would solve here, for the benchmarks' floor
+                trace.append(_level_problem(A, l_, h_, rho, held, lo, hi, regularisation) + (False,))
+            _hold(held, A, l_, h_, None, spec.slack_tol)
+            primal.append(_NO_PRIMAL)
+            solved_by.append("held")
+            continue
+        P, q, G, h = _level_problem(A, l_, h_, rho, held, lo, hi, regularisation,
+                                    diagonal if p == last and held.N is None else None)
+        if trace is not None:
+            trace.append((P, q, G, h, True))
+        t0 = time.perf_counter()
+        try:
+            x, by, errors = _solve_robustly(P, q, G, h, solver, _warm_start(warm, p, held, q.size), fallback)
+        except SolverError as exc:
+            spent += time.perf_counter() - t0
+            if p == 0:
+                return HQPResult(u, (), f"failed: level 1: {exc}", spent, solved_by=("",) * (last + 1))
+            status, truncated = f"truncated: level {p + 1}: {exc}", p + 1
+            break
+        spent += time.perf_counter() - t0
+        refusals += [f"level {p + 1}: {err}" for err in errors]
+        r = held.free
+        cand = held.u + (x[:r] if held.N is None else held.N @ x[:r])
+        cand = np.minimum(np.maximum(cand, lo), hi)
+        w = stack.slack(cand)
+        raised = stack.residuals(w)[:p] > best[:p] * (1.0 + PRIORITY_REL) + PRIORITY_ABS * scale[:p]
+        if p and raised.any():
+            status = (f"truncated: level {p + 1}: {by}'s solution raises level {int(np.argmax(raised)) + 1}'s "
+                      "residual beyond the guarantee")
+            truncated = p + 1
+            break
+        u, w_u = cand, w
+        held.u = u
+        primal.append(np.concatenate([u, x[r:]]))
+        solved_by.append(by)
+        if p < last:
+            best[p] = float(np.sqrt(stack.rho[s:e] @ (w_u[s:e] * w_u[s:e])))
+            y = A @ u
+            _hold(held, A, l_, h_, y - np.minimum(np.maximum(y, l_), h_), SOLVER_SPECS[by].slack_tol)
+    solved_by += [""] * (last + 1 - len(solved_by))
+    return HQPResult(u, stack.results(w_u), status, spent, tuple(primal), truncated_at=truncated,
+                     solved_by=tuple(solved_by), fallbacks=tuple(refusals))
 
 
-def _hold(A, l_, h_, rho, slack, held_G, held_h) -> tuple[Array, Array]:
-    """The held rows with this level added at its optimum: each bound relaxed by the slack it
-    needed, no more (plus the solvers' accuracy); ``slack`` None for a level met exactly. A row
-    that does not touch the free components constrains nothing; rows are scaled to unit norm,
-    which keeps a tiny row from making the next problem badly conditioned.
+def _warm_start(warm: Sequence[Array], p: int, held: _Held, size: int) -> Array | None:
+    """Last tick's (u, w) of level p in this tick's coordinates (z, w), when the sizes agree."""
+    if p >= len(warm) or warm[p].size != held.u.size + size - held.free:
+        return None
+    n = held.u.size
+    du = warm[p][:n] - held.u
+    return np.concatenate([du if held.N is None else held.N.T @ du, warm[p][n:]])
 
-    The absolute tolerance of row i shrinks with its weight rho_i among the k rows: the rows
-    moving by all of it cost the level at most PRIORITY_ABS / 2 of residual, so a heavily
-    weighted level cannot reject every level below it for a move the holds allow."""
-    norm = np.sqrt(np.einsum("ij,ij->i", A, A))
+
+def _level0_rows(coupled, n: int) -> tuple[Array, Array]:
+    """The coupled rows of level 0 at unit norm (none: empty)."""
+    if coupled is None:
+        return np.zeros((0, n)), np.zeros(0)
+    G, h = np.atleast_2d(np.asarray(coupled[0], dtype=float)), np.atleast_1d(np.asarray(coupled[1], dtype=float))
+    if G.size == 0:
+        return np.zeros((0, n)), np.zeros(0)
+    if G.shape != (h.size, n) or not (np.isfinite(G).all() and np.isfinite(h).all()):
+        raise ValueError(f"coupled rows of level 0: need a finite G of shape (k, {n}) and h of shape (k,)")
+    norm = np.linalg.norm(G, axis=1)
     live = norm > 1e-12
-    if not live.all():
-        A, l_, h_, rho, norm = A[live], l_[live], h_[live], rho[live], norm[live]
-        slack = None if slack is None else slack[live]
-    tol = SLACK_ABS_TOL * np.minimum(1.0, 0.5 * PRIORITY_ABS / (SLACK_ABS_TOL * np.sqrt(rho * max(rho.size, 1))))
-    if slack is None:
-        below = above = 0.0
-    else:
-        tol = tol + SLACK_REL_TOL * np.abs(slack)
-        below, above = np.minimum(slack, 0.0), np.maximum(slack, 0.0)
-    upper, lower = (h_ + above + tol) / norm, (l_ + below - tol) / norm
-    A = A / norm[:, None]
-    up, dn = np.isfinite(upper), np.isfinite(lower)
-    return np.concatenate([held_G, A[up], -A[dn]]), np.concatenate([held_h, upper[up], -lower[dn]])
+    if (h[~live] < 0).any():
+        raise ValueError("coupled rows of level 0: a zero row with h < 0 makes level 0 empty")
+    return G[live] / norm[live, None], h[live] / norm[live]
+
+
+def _nearest_in_level0(lo, hi, C, d, solver, fallback) -> Array:
+    """The point of level 0 (box and coupled rows) nearest the origin."""
+    n = lo.size
+    G = np.vstack([C, np.eye(n), -np.eye(n)])
+    x, _, _ = _solve_robustly(np.eye(n), np.zeros(n), G, np.concatenate([d, hi, -lo]), solver, None, fallback)
+    return np.minimum(np.maximum(x, lo), hi)
 
 
 def _separable(level: tuple[Array, Array, Array, Array]) -> tuple[Array, Array] | None:
@@ -433,5 +570,3 @@ def _separable(level: tuple[Array, Array, Array, Array]) -> tuple[Array, Array] 
     rho = rho / rho.max()
     # with one nonzero a per row, A' (rho b) and (A * A)' rho are those per-column sums
     return A.T @ (rho * l_), (A * A).T @ rho
-
-

@@ -1,12 +1,28 @@
 """Scenario and parameter files: YAML validated with pydantic at load time.
 
-Keys a scenario omits take the defaults of ``configs/`` (the thesis's values, with the section
-beside each). Any bad value raises :class:`ConfigError` whose one-line message names the key;
-the command line turns it into exit status 2.
+Keys a scenario omits take the defaults of ``sim/configs/`` (the thesis's values, with the
+section beside each; ``configs/`` at the top of a checkout links to it). The files ship inside the
+``sim`` package, so a scenario, and the files it refers to (``robot.config:
+configs/robots/wheelchair.yaml``, camera files), are found without a checkout; a built-in
+scenario can be named without a path (``assisted_corridor_drift``).
+
+Defaults have one source: the dataclass of ``qpctl`` (or ``planners``) that takes the value,
+when there is one; the specs below read their defaults from it. Values no dataclass holds
+(robot limits, camera intrinsics, the laser's range) are the specs' own. The YAML files of
+``sim/configs/`` repeat the values with the thesis's section beside each; tests/test_config.py
+asserts they equal the defaults.
+
+This module only reads and validates files: what the controller derives from the robot's
+geometry (the theta_m limits of (4.11)-(4.12), theta_m*, the doorway law's radius) is computed by
+:meth:`qpctl.controller.ControllerConfig.for_robot`.
+
+Any bad value raises :class:`ConfigError` whose one-line message names the key; the command line
+turns it into exit status 2.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any, Literal
 
@@ -16,8 +32,9 @@ from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, ValidationErro
 
 from planners.social_costs import InteractionSpace, PersonalSpace
 from qpctl.blend.analytic import DoorwayAssistParams
-from qpctl.controller import TASK_MODES, ControllerConfig, CorridorAssist, Interval
-from qpctl.features.corridor import desired_theta_m
+from qpctl.controller import DOORPOST_CLEARANCE, TASK_MODES, ControllerConfig, CorridorAssist, Interval
+from qpctl.corridor_limits import CorridorMargins
+from qpctl.fformation import BODY_RADIUS, STRIDE
 from qpctl.frames import Mount
 from qpctl.haptics import ForceParams
 from qpctl.laws import (
@@ -31,8 +48,18 @@ from qpctl.laws import (
 from qpctl.mpc import MPC_SOLVERS, MPCParams
 from qpctl.robot import Footprint, Limits, Unicycle
 
-REPO = Path(__file__).resolve().parents[1]
-CONFIGS = REPO / "configs"
+PACKAGE = Path(__file__).resolve().parent  # "configs/..." paths resolve here when not elsewhere
+CONFIGS = PACKAGE / "configs"  # package data; a checkout's top-level configs/ links here
+REPO = PACKAGE.parent  # the checkout, when there is one (site-packages in an installed wheel)
+SCENARIOS = CONFIGS / "scenarios"
+
+
+def _default(cls, name: str):
+    """The default of field ``name`` of dataclass ``cls``: the one source of that value."""
+    f = cls.__dataclass_fields__[name]
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    return f.default_factory()  # pragma: no cover - no field of these uses a factory
 
 
 class ConfigError(ValueError):
@@ -109,9 +136,9 @@ class LimitsSpec(Strict):
 
 
 class FootprintSpec(Strict):
-    length: float = Field(1.2, ge=0)
-    width: float = Field(0.7, ge=0)
-    axle_from_rear: float = Field(0.35, ge=0)
+    length: float = Field(_default(Footprint, "length"), ge=0)
+    width: float = Field(_default(Footprint, "width"), ge=0)
+    axle_from_rear: float = Field(_default(Footprint, "axle_from_rear"), ge=0)
 
 
 class CameraSpec(Strict):
@@ -234,32 +261,38 @@ class IntervalSpec(Strict):
 
 
 class CorridorAssistSpec(Strict):
-    lam: float = Field(0.3, gt=0)
-    interval_gain: float = Field(1.0, gt=0)
-    x_f: IntervalSpec = IntervalSpec(lower=-0.9, lower_safe=-0.3, upper_safe=0.3, upper=0.9)
+    """controller.corridor_assist: qpctl.controller.CorridorAssist and the margins of
+    qpctl.corridor_limits.CorridorMargins, whose defaults these are."""
+
+    lam: float = Field(_default(CorridorAssist, "lam"), gt=0)
+    interval_gain: float = Field(_default(CorridorAssist, "interval_gain"), gt=0)
+    x_f: IntervalSpec = IntervalSpec(**dataclasses.asdict(_default(CorridorAssist, "x_f")))
     theta_m: IntervalSpec | None = None  # None: from the margins by (4.11)-(4.12)
-    margin_left: float = Field(0.15, ge=0)
-    margin_right: float = Field(0.60, ge=0)
-    margin_act: float = Field(0.30, ge=0)
-    margins_from_footprint: bool = True
-    heading_allowance: float = Field(0.3, ge=0)
-    plain_inverse: bool = False
-    metric: tuple[PositiveFloat, PositiveFloat] = (10.0, 1.0)
+    margin_left: float = Field(_default(CorridorMargins, "margin_left"), ge=0)
+    margin_right: float = Field(_default(CorridorMargins, "margin_right"), ge=0)
+    margin_act: float = Field(_default(CorridorMargins, "margin_act"), ge=0)
+    margins_from_footprint: bool = _default(CorridorMargins, "margins_from_footprint")
+    heading_allowance: float = Field(_default(CorridorMargins, "heading_allowance"), ge=0)
+    plain_inverse: bool = _default(CorridorAssist, "plain_inverse")
+    metric: tuple[PositiveFloat, PositiveFloat] = _default(CorridorAssist, "metric")
     width: float | None = Field(None, gt=0)  # None: the scenario's corridor width
+
+    def margins(self) -> CorridorMargins:
+        return CorridorMargins(**{f.name: getattr(self, f.name) for f in dataclasses.fields(CorridorMargins)})
 
 
 class MPCSpec(Strict):
-    """The qp_mpc mode's receding-horizon QP (qpctl.mpc.MPCParams)."""
+    """The qp_mpc mode's receding-horizon QP (qpctl.mpc.MPCParams, whose defaults these are)."""
 
-    horizon: int = Field(20, ge=10)
-    track: tuple[PositiveFloat, PositiveFloat] = (1.0, 1.0)
-    rate: tuple[float, float] = (0.2, 0.02)
-    slack_l1: float = Field(1e3, gt=0)
-    slack_l2: float = Field(1e4, gt=0)
-    d_safe: float = Field(0.05, ge=0)
-    discs: int = Field(3, ge=1)
-    max_points: int = Field(4, ge=0)
-    solver: Literal[MPC_SOLVERS] = "daqp"  # type: ignore[valid-type]
+    horizon: int = Field(_default(MPCParams, "horizon"), ge=10)
+    track: tuple[PositiveFloat, PositiveFloat] = _default(MPCParams, "track")
+    rate: tuple[float, float] = _default(MPCParams, "rate")
+    slack_l1: float = Field(_default(MPCParams, "slack_l1"), gt=0)
+    slack_l2: float = Field(_default(MPCParams, "slack_l2"), gt=0)
+    d_safe: float = Field(_default(MPCParams, "d_safe"), ge=0)
+    discs: int = Field(_default(MPCParams, "discs"), ge=1)
+    max_points: int = Field(_default(MPCParams, "max_points"), ge=0)
+    solver: Literal[MPC_SOLVERS] = _default(MPCParams, "solver")  # type: ignore[valid-type]
 
     @field_validator("rate")
     @classmethod
@@ -269,25 +302,31 @@ class MPCSpec(Strict):
         return v
 
 
+_CC = ControllerConfig  # the defaults of the controller's fields
+
+
 class ControllerSpec(Strict):
-    joystick_timeout: float = Field(0.5, gt=0)
-    fade_time: float = Field(0.5, gt=0)
-    v_star: float = 0.2
-    printed_laws: bool = False
-    theta_m_star: float | None = None
+    """configs/controllers/*.yaml. Defaults: qpctl.controller.ControllerConfig's; the mappings
+    (corridor_law, ...) override the defaults of their qpctl dataclasses key by key."""
+
+    joystick_timeout: float = Field(_default(_CC, "joystick_timeout"), gt=0)
+    fade_time: float = Field(_default(_CC, "fade_time"), gt=0)
+    v_star: float = _default(_CC, "v_star")
+    printed_laws: bool = _default(_CC, "printed_laws")
+    theta_m_star: float | None = _default(_CC, "theta_m_star")  # None: from the camera's extrinsics
     corridor_law: dict[str, float] = {}
     doorway_law: dict[str, float] = {}
     corridor_assist: CorridorAssistSpec = CorridorAssistSpec()
     doorway_assist: dict[str, float] = {}
-    fov_fade: float = Field(0.15, gt=0)
-    doorpost_clearance: float = Field(0.1, ge=0)
+    fov_fade: float = Field(_default(_CC, "fov_fade"), gt=0)
+    doorpost_clearance: float = Field(DOORPOST_CLEARANCE, ge=0)
     force: dict[str, Any] = {}
-    solver: str = "quadprog"
-    wall_safe: float = Field(0.05, ge=0)
-    wall_gamma: float = Field(2.0, gt=0)
-    obstacle_memory: float = Field(3.0, ge=0)
-    wall_danger: tuple[float, float] = (0.05, 0.3)
-    danger: tuple[float, float] = (0.5, 3.0)
+    solver: str = _default(_CC, "solver")
+    wall_safe: float = Field(_default(_CC, "wall_safe"), ge=0)
+    wall_gamma: float = Field(_default(_CC, "wall_gamma"), gt=0)
+    obstacle_memory: float = Field(_default(_CC, "obstacle_memory"), ge=0)
+    wall_danger: tuple[float, float] = _default(_CC, "wall_danger")
+    danger: tuple[float, float] = (_default(_CC, "danger_min"), _default(_CC, "danger_max"))
     mpc: MPCSpec = MPCSpec()
     group_joining: dict[str, Any] = {}
 
@@ -309,13 +348,36 @@ def _read_yaml(path: Path, what: str) -> dict:
 
 
 def _resolve(path: str, base: Path) -> Path:
+    """A path a config file names: beside that file, then from the working directory, then
+    inside the package (``configs/...`` is the package data, installed or in a checkout)."""
     p = Path(path)
     if p.is_absolute():
         return p
-    for root in (base, Path.cwd(), REPO):
+    for root in (base, Path.cwd(), PACKAGE):
         if (root / p).exists():
             return root / p
-    return REPO / p
+    return PACKAGE / p
+
+
+def builtin_scenarios() -> list[str]:
+    """Names of the scenarios shipped in the package (sim/configs/scenarios/NAME.yaml)."""
+    return sorted(p.stem for p in SCENARIOS.glob("*.yaml"))
+
+
+def scenario_path(path: str | Path) -> Path:
+    """A scenario's file: ``path`` itself when it exists; else a built-in scenario's name
+    (``assisted_corridor_drift``, with or without ``.yaml``), or a path inside the package data
+    (``configs/scenarios/assisted_corridor_drift.yaml`` run outside a checkout)."""
+    p = Path(path)
+    if p.exists() or p.is_absolute():
+        return p
+    if len(p.parts) == 1:
+        named = SCENARIOS / (p.name if p.suffix == ".yaml" else f"{p.name}.yaml")
+        if named.exists():
+            return named
+    if (PACKAGE / p).exists():
+        return PACKAGE / p
+    return p
 
 
 def validate(model: type[BaseModel], data: dict, what: str):
@@ -335,12 +397,19 @@ def _deep_merge(base: dict, over: dict) -> dict:
 
 
 def load_scenario(path: str | Path) -> tuple[Scenario, Path]:
-    path = Path(path)
+    """A scenario (a file, or a built-in scenario's name: :func:`scenario_path`) and its folder."""
+    path = scenario_path(path)
+    if not path.exists() and len(path.parts) == 1:
+        raise ConfigError(f"scenario: no file {path} and no built-in scenario of that name "
+                          f"(one of {', '.join(builtin_scenarios())})")
     data = _read_yaml(path, "scenario")
     return validate(Scenario, data, f"scenario {path.name}"), path.resolve().parent
 
 
 def _build(factory, data: dict, what: str):
+    # YAML sequences become tuples, the type of the dataclasses' fields (so that a config read
+    # from a file equals the same config built in code)
+    data = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
     try:
         return factory(**data)
     except TypeError as exc:
@@ -380,15 +449,18 @@ def load_robot(spec: RobotSpec, base: Path) -> tuple[Unicycle, dict[str, Mount],
     return Unicycle(limits=lim, footprint=Footprint(foot.length, foot.width, foot.axle_from_rear)), cams, models
 
 
+_LASER = _default(GroupJoiningParams, "laser")  # the group sensor's default mount (qpctl.laws)
+
+
 class LaserSpec(Strict):
     """The group sensor (configs/sensors/laser.yaml): mount l, w, h, theta of 3.1 / 6.4.1,
     field of view and range."""
 
-    l: float = 0.8
-    w: float = 0.0
-    h: float = Field(0.35, gt=0)
-    theta: float = 0.0
-    fov_deg: float = Field(240.0, gt=0, le=360)
+    l: float = _LASER.l
+    w: float = _LASER.w
+    h: float = Field(_LASER.h, gt=0)
+    theta: float = _LASER.theta
+    fov_deg: float = Field(240.0, gt=0, le=360)  # GroupJoiningParams's laser: deg2rad(240)
     range: float = Field(5.6, gt=0)
     rate: float = Field(10.0, gt=0)
 
@@ -409,8 +481,8 @@ def load_laser(spec: RobotSpec, base: Path) -> tuple[Mount, float]:
 class GroupJoiningSpec(Strict):
     """controller.group_joining (qpctl.laws.GroupJoiningParams)."""
 
-    law: Literal["orbit", "stack", "printed"] = "orbit"
-    lam: float = Field(0.1, gt=0)
+    law: Literal["orbit", "stack", "printed"] = _default(GroupJoiningParams, "law")
+    lam: float = Field(_default(GroupOrbitParams, "lam"), gt=0)  # both laws' lambda (GroupStackParams's too)
     orbit: dict[str, float] = {}
     stack: dict[str, Any] = {}
     social: dict[str, float] = {}
@@ -428,77 +500,48 @@ def group_params(data: dict, laser: Mount) -> GroupJoiningParams:
     ), "controller.group_joining")
 
 
-def theta_m_interval(a: CorridorAssistSpec, width: float, mount: Mount, robot: Unicycle) -> Interval:
-    """theta_m limits from the margins, (4.11)-(4.12) with the denominators 2h (the margins are
-    camera-to-wall distances: tan theta_m = (W/2 - y_c ... ) / h at psi = 0).
-
-    With ``margins_from_footprint`` the hard margins are what the footprint needs: the distance
-    from the camera to the footprint's side plus the lateral sweep of the front corner at the
-    heading allowance; the printed margins of 4.1.5 (0.15 m, 0.60 m) let the chair touch the
-    wall while theta_m stays inside its limits.
-    """
-    h = mount.h
-    if a.margins_from_footprint:
-        fp = robot.footprint
-        sweep = (fp.length - fp.axle_from_rear) * np.sin(a.heading_allowance)
-        m_left = fp.width / 2 - mount.w + sweep
-        m_right = fp.width / 2 + mount.w + sweep
-    else:
-        m_left, m_right = a.margin_left, a.margin_right
-    upper = np.arctan((width - 2 * m_right) / (2 * h))
-    upper_safe = np.arctan((width - 2 * m_right - 2 * a.margin_act) / (2 * h))
-    lower = np.arctan((2 * m_left - width) / (2 * h))
-    lower_safe = np.arctan((2 * m_left + 2 * a.margin_act - width) / (2 * h))
-    if not lower < lower_safe <= upper_safe < upper:
-        raise ConfigError(
-            f"controller.corridor_assist: margins leave no safe theta_m interval in a {width} m corridor"
-        )
-    return Interval(float(lower), float(lower_safe), float(upper_safe), float(upper))
-
-
 def load_controller(scn: Scenario, base: Path, robot: Unicycle, models: dict[str, Mount]) -> ControllerConfig:
-    """Controller parameters: configs/controllers/default.yaml, then the scenario's overrides."""
+    """Controller parameters: configs/controllers/default.yaml, then the scenario's overrides,
+    given to :meth:`ControllerConfig.for_robot` with the robot's footprint, the controller's
+    camera models, the laser and the corridor width (which computes the rest)."""
     cdata = _read_yaml(CONFIGS / "controllers" / "default.yaml", "controller config")
     cdata = _deep_merge(cdata, scn.controller)
     spec = validate(ControllerSpec, cdata, "controller")
-    width = spec.corridor_assist.width or scn.world.corridor.width
     a = spec.corridor_assist
-    tm = (
-        Interval(**a.theta_m.model_dump())
-        if a.theta_m is not None
-        else theta_m_interval(a, width, models["corridor"], robot)
-    )
-    # the door camera is chosen by sim.runner.prepare, from the side of the task's door
-    door_mount = models["door_right"]
-    tm_star = spec.theta_m_star if spec.theta_m_star is not None else desired_theta_m(models["corridor"])
+    try:
+        margins = a.margins()
+    except ValueError as exc:
+        raise ConfigError(f"controller: {exc}") from None
     assist = CorridorAssist(
         x_f=Interval(**a.x_f.model_dump()),
-        theta_m=tm,
         lam=a.lam,
         interval_gain=a.interval_gain,
         plain_inverse=a.plain_inverse,
-        width=width,
         metric=tuple(a.metric),
     )
+    laser = load_laser(scn.robot, base)[0]
     return _build(
-        ControllerConfig,
+        ControllerConfig.for_robot,
         dict(
+            footprint=robot.footprint,
+            corridor_mount=models["corridor"],
+            # the door camera is chosen by sim.runner.prepare, from the side of the task's door
+            door_mount=models["door_right"],
+            corridor_width=a.width or scn.world.corridor.width,
+            laser=laser,
+            margins=margins,
+            theta_m=Interval(**a.theta_m.model_dump()) if a.theta_m is not None else None,
+            doorpost_clearance=None if "min_radius" in spec.doorway_law else spec.doorpost_clearance,
             task=scn.task,
             mode=scn.mode,
             dt=scn.dt,
             joystick_timeout=spec.joystick_timeout,
             fade_time=spec.fade_time,
             v_star=spec.v_star,
-            corridor_mount=models["corridor"],
-            door_mount=door_mount,
             printed_laws=spec.printed_laws,
             corridor_law=_build(CorridorLawGains, spec.corridor_law, "controller.corridor_law"),
-            theta_m_star=tm_star,
-            doorway_law=_build(
-                DoorwayLawParams,
-                {"min_radius": robot.footprint.width / 2 + spec.doorpost_clearance, **spec.doorway_law},
-                "controller.doorway_law",
-            ),
+            theta_m_star=spec.theta_m_star,
+            doorway_law=_build(DoorwayLawParams, spec.doorway_law, "controller.doorway_law"),
             corridor_assist=assist,
             doorway_assist=_build(DoorwayAssistParams, spec.doorway_assist, "controller.doorway_assist"),
             fov_fade=spec.fov_fade,
@@ -511,7 +554,7 @@ def load_controller(scn: Scenario, base: Path, robot: Unicycle, models: dict[str
             danger_min=spec.danger[0],
             danger_max=spec.danger[1],
             mpc=MPCParams(**spec.mpc.model_dump()),
-            group=group_params(spec.group_joining, load_laser(scn.robot, base)[0]),
+            group=group_params(spec.group_joining, laser),
         ),
         "controller",
     )
@@ -519,29 +562,29 @@ def load_controller(scn: Scenario, base: Path, robot: Unicycle, models: dict[str
 
 # -- social spaces (configs/social.yaml) --------------------------------------------------------
 class PersonalSpaceSpec(Strict):
-    front: float = Field(1.2, gt=0)
-    side: float = Field(0.45, gt=0)
-    rear: float = Field(0.45, gt=0)
-    speed_gain: float = Field(5.0, ge=0)
-    dominant: Literal["none", "left", "right"] = "none"
-    dominant_ratio: float = Field(0.8, gt=0, le=1)
-    blend: float = Field(0.1, ge=0)
-    amplitude: float = Field(1.0, gt=0)
+    front: float = Field(_default(PersonalSpace, "front"), gt=0)
+    side: float = Field(_default(PersonalSpace, "side"), gt=0)
+    rear: float = Field(_default(PersonalSpace, "rear"), gt=0)
+    speed_gain: float = Field(_default(PersonalSpace, "speed_gain"), ge=0)
+    dominant: Literal["none", "left", "right"] = _default(PersonalSpace, "dominant")
+    dominant_ratio: float = Field(_default(PersonalSpace, "dominant_ratio"), gt=0, le=1)
+    blend: float = Field(_default(PersonalSpace, "blend"), ge=0)
+    amplitude: float = Field(_default(PersonalSpace, "amplitude"), gt=0)
 
 
 class InteractionSpaceSpec(Strict):
-    amplitude: float = Field(1.0, gt=0)
-    min_radius: float = Field(0.2, gt=0)
+    amplitude: float = Field(_default(InteractionSpace, "amplitude"), gt=0)
+    min_radius: float = Field(_default(InteractionSpace, "min_radius"), gt=0)
 
 
 class FFormationSpec(Strict):
-    stride: float = Field(0.7, gt=0)
-    body_radius: float = Field(0.25, ge=0)
+    stride: float = Field(STRIDE, gt=0)
+    body_radius: float = Field(BODY_RADIUS, ge=0)
     clearance_margin: float = Field(0.1, ge=0)
 
 
 class SocialSpec(Strict):
-    level: float = Field(0.5, gt=0, lt=1)
+    level: float = Field(_default(PersonalSpace, "level"), gt=0, lt=1)
     personal_space: PersonalSpaceSpec = PersonalSpaceSpec()
     interaction_space: InteractionSpaceSpec = InteractionSpaceSpec()
     fformation: FFormationSpec = FFormationSpec()

@@ -11,7 +11,7 @@ import qpsolvers
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from qpctl.hqp import SOLVERS, solve_hqp
+from qpctl.hqp import SOLVER_SPECS, SOLVERS, solve_hqp
 from qpctl.robot import Limits
 from qpctl.task import Task, barrier_constraint, distance_constraint, equality, interval, stack, track
 
@@ -158,13 +158,17 @@ def test_interval_tasks_leave_lower_levels_free_inside_the_interval():
 
 
 @pytest.mark.parametrize("solver", SOLVERS)
-def test_every_solver_gives_the_same_hierarchy(solver):
+def test_every_solver_alone_gives_the_known_optimum(solver):
+    """Each solver on what it alone returns (no fallback): f fixes u2 = 0.1 / 1.2; g then wants
+    0.5 u1 - 0.7 u2 in [-0.1, 0], which leaves the user's u1 = 0.4 free only down to the
+    interval's top: u1 = 1.4 u2 = 0.11667."""
     J = np.array([[0.0, 1.2], [0.5, -0.7]])
     levels = [[equality("f", J[:1], [0.1])], [interval("g", J[1:], [-0.1], [0.0])], [track("user", [0.4, 0.3])]]
-    ref = solve_hqp(levels, np.array([-0.3, -1.0]), np.array([1.0, 1.0]), solver="daqp")
-    r = solve_hqp(levels, np.array([-0.3, -1.0]), np.array([1.0, 1.0]), solver=solver)
-    assert r.ok
-    assert r.u == pytest.approx(ref.u, abs=1e-5)
+    r = solve_hqp(levels, np.array([-0.3, -1.0]), np.array([1.0, 1.0]), solver=solver, fallback=())
+    assert r.ok and r.fallbacks == ()
+    assert set(r.solved_by) <= {solver, "held", "fixed"} and solver in r.solved_by
+    u2 = 0.1 / 1.2
+    np.testing.assert_allclose(r.u, [1.4 * u2, u2], atol=1e-6)
 
 
 def test_unknown_solver_is_refused():
@@ -216,7 +220,7 @@ def test_feature_task_builders():
     assert np.allclose(dt_.A, doorpost_jacobian(d, dm)[:1]) and dt_.lower[0] == pytest.approx(-2.0 * 0.3)
 
 
-@pytest.mark.parametrize("solver", ["daqp", "osqp", "proxqp"])
+@pytest.mark.parametrize("solver", [s for s, spec in SOLVER_SPECS.items() if spec.warm_start])
 def test_a_warm_start_changes_the_start_only(solver):
     # a row that neither the box point nearest 0 nor the user meets: both levels are solved
     levels = [[interval("row", [[1.0, 1.0]], 0.5, 0.6)], [track("user", [1.0, 0.4])]]
@@ -300,3 +304,160 @@ def test_the_shortcuts_give_the_plain_cascades_optimum(box, levels):
         assert a <= b + tol
         if a < b - tol:
             break  # better than the reference at a higher level: the rest may differ
+
+
+# -- exact priorities beyond two commands (the cascade holds levels by elimination) -----------
+
+import qpctl.hqp as hqp_module  # noqa: E402
+from hqp_reference import (  # noqa: E402
+    elimination_optimum, level_scale, lexicographically_worse, random_case, reference_cascade,
+)
+
+# the shapes where the slab holds returned wrong optima marked optimal: m commands, rows per level
+ISSUE_SHAPES = [(7, (3, 3, 3)), (7, (2, 2, 2)), (3, (1, 1, 2)), (12, (4, 3, 4)), (6, (2, 3, 2)), (3, (1, 1))]
+
+
+@settings(deadline=None, max_examples=400)
+@given(seed=st.integers(0, 2**32 - 1), shape=st.sampled_from(ISSUE_SHAPES), scaled=st.booleans())
+def test_equality_hierarchies_reach_the_elimination_optimum(seed, shape, scaled):
+    """Random equality levels, bounds far away: each level's residual is the closed-form
+    lexicographic optimum's (level by level least squares in the null space of the ones
+    above), rows scaled by 0.1 or 10 at random or not."""
+    rng = np.random.default_rng(seed)
+    m, rows = shape
+    levels = []
+    for p, k in enumerate(rows):
+        A = rng.normal(size=(k, m)) * (rng.choice([0.1, 10.0], size=(k, 1)) if scaled else 1.0)
+        levels.append([equality(f"l{p}", A, rng.normal(size=k), rng.uniform(0.1, 10, k))])
+    lo, hi = -1000.0 * np.ones(m), 1000.0 * np.ones(m)
+    r = solve_hqp(levels, lo, hi, fallback=())
+    u, ref = elimination_optimum(levels, m)
+    assert r.ok, r.status
+    got = [lv.residual for lv in r.levels]
+    assert lexicographically_worse(got, ref, [level_scale(lv, u) for lv in levels]) is None, (got, ref)
+
+
+def test_the_reference_cascade_agrees_with_the_elimination_optimum():
+    """The bench's second reference, checked against the first where both apply."""
+    rng = np.random.default_rng(7)
+    checked = 0
+    while checked < 60:
+        levels, lo, hi, kind = random_case(rng)
+        if kind != "equality_free":
+            continue
+        u, ref = elimination_optimum(levels, lo.size)
+        if np.any(np.abs(u) > 900):
+            continue
+        _, got = reference_cascade(levels, lo, hi, "quadprog")
+        assert lexicographically_worse(got, ref, [level_scale(lv, u) for lv in levels]) is None
+        checked += 1
+
+
+def test_a_nan_in_the_box_rows_would_be_seen():
+    """[[1, 2] u >= 3] above tracking 0 in the box [-1, 1]^2: the row is met only at (1, 1),
+    where it holds with zero residual (a broken box row gave (0.6, 1) with residual 0.4)."""
+    levels = [[interval("row", [[1.0, 2.0]], [3.0], [np.inf])], [track("user", [0.0, 0.0])]]
+    r = solve_hqp(levels, -np.ones(2), np.ones(2), fallback=())
+    assert r.ok
+    np.testing.assert_allclose(r.u, [1.0, 1.0], atol=1e-8)
+    assert r.levels[0].residual == pytest.approx(0.0, abs=1e-8)
+
+
+def test_three_levels_in_three_commands_known_answer():
+    """u1 + u2 + u3 = 3, then u1 - u2 = 1, then u3 = 10 as far as the rest allows: the first two
+    leave u = (2 - t/2, 1 - t/2, t) ... the closed form: u3 free along (-1/2, -1/2, 1), so the
+    last level gets u3 = 10 exactly; u1 = 2 - 5 = -3, u2 = -4."""
+    levels = [[equality("sum", [[1.0, 1.0, 1.0]], [3.0])], [equality("diff", [[1.0, -1.0, 0.0]], [1.0])],
+              [equality("third", [[0.0, 0.0, 1.0]], [10.0])]]
+    r = solve_hqp(levels, -100 * np.ones(3), 100 * np.ones(3), fallback=())
+    np.testing.assert_allclose(r.u, [-3.0, -4.0, 10.0], atol=1e-9)
+    assert [lv.residual for lv in r.levels] == pytest.approx([0.0, 0.0, 0.0], abs=1e-9)
+    assert r.ok and r.truncated_at is None and r.solve_time > 0
+
+
+def test_a_conflict_is_held_as_the_least_violation():
+    """u1 = 2 cannot be met in [-1, 1]: held at u1 = 1 (residual 1), and the level below may not
+    buy anything with it; u2 is the user's."""
+    levels = [[equality("far", [[1.0, 0.0]], [2.0])], [track("user", [-1.0, 0.5])]]
+    r = solve_hqp(levels, -np.ones(2), np.ones(2), fallback=())
+    np.testing.assert_allclose(r.u, [1.0, 0.5], atol=1e-9)
+    assert r.levels[0].residual == pytest.approx(1.0, abs=1e-9)
+
+
+def test_a_refused_solver_is_reported_and_its_fallback_named(monkeypatch):
+    levels = [[interval("row", [[1.0, 1.0]], 0.5, 0.6)], [equality("user", [[1.0, 2.0]], [0.3])]]
+    lo, hi = -np.ones(2), np.ones(2)
+    good = solve_hqp(levels, lo, hi, fallback=())
+    real = hqp_module._quadprog
+
+    def refuse(*args):
+        raise hqp_module.SolverError("quadprog found no solution: refused on purpose")
+
+    monkeypatch.setattr(hqp_module, "_quadprog", refuse)
+    r = solve_hqp(levels, lo, hi)  # with the default fallbacks
+    assert r.ok and r.solved_by == ("daqp", "daqp")
+    assert len(r.fallbacks) == 2 and all("refused on purpose" in f for f in r.fallbacks)
+    np.testing.assert_allclose(r.u, good.u, atol=1e-6)
+    alone = solve_hqp(levels, lo, hi, fallback=())
+    assert not alone.ok and alone.status.startswith("failed: level 1: quadprog")
+    assert np.all(alone.u >= lo) and np.all(alone.u <= hi)
+    monkeypatch.setattr(hqp_module, "_quadprog", real)
+
+
+def test_a_level_no_solver_solves_truncates_honestly(monkeypatch):
+    levels = [[interval("row", [[1.0, 1.0]], 0.5, 0.6)], [equality("mid", [[1.0, -1.0]], [0.2])],
+              [equality("user", [[1.0, 2.0]], [0.3])]]
+    lo, hi = -np.ones(2), np.ones(2)
+    calls = []
+    real = hqp_module._solve
+
+    def second_fails(P, q, G, h, solver, initvals):
+        calls.append(solver)
+        if len(calls) >= 2:
+            raise hqp_module.SolverError(f"{solver} refused on purpose")
+        return real(P, q, G, h, solver, initvals)
+
+    monkeypatch.setattr(hqp_module, "_solve", second_fails)
+    r = solve_hqp(levels, lo, hi)
+    assert not r.ok and r.status.startswith("truncated: level 2") and r.truncated_at == 2
+    assert r.solved_by == ("quadprog", "", "")
+    assert 0.5 - 1e-9 <= r.u.sum() <= 0.6 + 1e-9  # the first level's command is kept
+
+
+def test_the_trace_records_each_solver_call_and_skipped_level():
+    levels = [[interval("met", [[1.0, 0.0]], [-1.0], [1.0])], [interval("row", [[1.0, 1.0]], 0.5, 0.6)],
+              [equality("user", [[1.0, 2.0]], [0.3])]]
+    trace = []
+    r = solve_hqp(levels, -np.ones(2), np.ones(2), trace=trace, fallback=())
+    assert r.solved_by == ("held", "quadprog", "quadprog")
+    assert [t[-1] for t in trace] == [False, True, True]
+    P, q, G, h, _ = trace[1]
+    assert P.shape == (3, 3) and G.shape[1] == 3  # u and the row's slack
+
+
+def test_coupled_rows_of_level_0_hold():
+    """Wheel speeds |v +- b omega / 2| <= 0.5 with b = 0.6: a user asking (0.5, 1.0) gets the
+    command of the coupled set, and nothing outside it."""
+    b, vw = 0.6, 0.5
+    G = np.array([[1.0, b / 2], [1.0, -b / 2], [-1.0, -b / 2], [-1.0, b / 2]])
+    h = np.full(4, vw)
+    r = solve_hqp([[track("user", [0.5, 1.0])]], np.array([-1.0, -2.0]), np.array([1.0, 2.0]), coupled=(G, h),
+                  fallback=())
+    assert r.ok
+    assert np.all(G @ r.u <= h + 1e-9)
+    # the nearest point of the set to (0.5, 1): on the edge v + 0.3 omega = 0.5
+    np.testing.assert_allclose(r.u, np.array([0.5, 1.0]) - 0.3 / (1 + 0.09) * np.array([1.0, 0.3]), atol=1e-8)
+
+
+def test_an_empty_coupled_level_0_fails_honestly():
+    G, h = np.array([[1.0, 0.0]]), np.array([-5.0])  # u1 <= -5 with u1 in [-1, 1]
+    r = solve_hqp([[track("user", [0.0, 0.0])]], -np.ones(2), np.ones(2), coupled=(G, h))
+    assert not r.ok and r.status.startswith("failed: level 0")
+
+
+def test_a_solver_not_strict_is_refused_for_a_hierarchy(monkeypatch):
+    monkeypatch.setitem(hqp_module.SOLVER_SPECS, "osqp", hqp_module.SolverSpec(strict=False))
+    levels = [[interval("row", [[1.0, 1.0]], 0.5, 0.6)], [track("user", [0.1, 0.2])]]
+    with pytest.raises(ValueError, match="strict priorities"):
+        solve_hqp(levels, -np.ones(2), np.ones(2), solver="osqp")
+    assert solve_hqp(levels[1:], -np.ones(2), np.ones(2), solver="osqp").ok  # one level is no hierarchy

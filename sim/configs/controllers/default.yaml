@@ -1,4 +1,6 @@
-# Controller parameters: the thesis's values, with the section beside each.
+# Controller parameters: the thesis's values, with the section beside each. They equal the defaults of
+# the qpctl dataclasses (ControllerConfig, CorridorAssist, qpctl.corridor_limits.CorridorMargins,
+# ...), which hold them for code that builds a config without these files (tests/test_config.py).
 joystick_timeout: 0.5          # s; older joystick samples are not trusted (ours)
 fade_time: 0.5                 # s; a task whose feature is lost fades out over this (ours)
 v_star: 0.2                    # m/s, constant forward velocity of the servo laws (3.2.4)
