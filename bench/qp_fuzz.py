@@ -11,11 +11,12 @@ equality and the box is far (and does not bind it), the reference is the closed-
 elimination optimum; elsewhere
 an independent cascade holding levels by elimination with other solvers (proxqp, and
 clarabel where proxqp refuses a level). ``wrong`` counts results marked optimal that are
-lexicographically worse than the reference (``lexicographically_worse``: by more than 1e-6
-relative, the reference not worse above); ``wrong_well_conditioned`` those among hierarchies
-whose levels' free rows have a condition number below 1e6 (beyond it, rounding at one level
-can move the next one's optimum by more than the tolerance, in any implementation);
-``not_optimal`` results whose status says a level was not solved (honest, not wrong). The
+lexicographically worse than the reference (``lexicographically_worse``: by more than 1e-6 of
+the residual plus 1e-9 of the level's scale s = sqrt(sum rho |a|^2) max(1, |u|), the reference
+not worse above); ``wrong_at_1e-6_of_scale`` the same with 1e-6 s as the only tolerance (a
+residual near 0 computed through a squared objective is known to sqrt(machine epsilon) s,
+about 1.5e-8 s, in any QP solver); ``not_optimal`` results whose status says a level was not
+solved (honest, not wrong). The
 default solver runs on every case with its fallbacks, each solver alone on the first M
 (default 20,000).
 """
@@ -31,14 +32,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from hqp_reference import (  # noqa: E402
-    conditioning, elimination_optimum, level_scale, lexicographically_worse, random_case, reference_cascade,
+    elimination_optimum, level_scale, lexicographically_worse, random_case, reference_cascade,
 )
 
 from qpctl.hqp import DEFAULT_SOLVER, SOLVERS, solve_hqp  # noqa: E402
 from qpctl.task import track  # noqa: E402
-
-WELL_CONDITIONED = 1e6
-
 
 def judge(levels, lo, hi, kind, rng):
     """The reference's residuals and scales for one case, or None when the reference fails."""
@@ -74,7 +72,7 @@ def main() -> None:
     rng = np.random.default_rng(seed)
     prop_rng = np.random.default_rng(seed + 1)
     keys = [f"{DEFAULT_SOLVER}+fallbacks"] + list(SOLVERS)
-    count = {k: dict(cases=0, wrong=0, wrong_well_conditioned=0, not_optimal=0, fallbacks=0) for k in keys}
+    count = {k: {"cases": 0, "wrong": 0, "wrong_at_1e-6_of_scale": 0, "not_optimal": 0, "fallbacks": 0} for k in keys}
     bad = {"level0": 0, "user_full_control": 0, "determinism": 0, "reference_failed": 0}
     kinds = {"equality_free": 0, "general": 0}
     t0 = time.perf_counter()
@@ -86,7 +84,6 @@ def main() -> None:
             continue
         kinds[kind] += 1
         res, scales, _ = ref
-        well = conditioning(levels, lo.size) < WELL_CONDITIONED
         for key in keys:
             if key in SOLVERS and i >= others:
                 continue
@@ -97,9 +94,10 @@ def main() -> None:
             c["fallbacks"] += bool(r.fallbacks)
             if not r.ok:
                 c["not_optimal"] += 1
-            elif lexicographically_worse([lv.residual for lv in r.levels], res, scales):
-                c["wrong"] += 1
-                c["wrong_well_conditioned"] += well
+            else:
+                got = [lv.residual for lv in r.levels]
+                c["wrong"] += lexicographically_worse(got, res, scales) is not None
+                c["wrong_at_1e-6_of_scale"] += lexicographically_worse(got, res, scales, rtol=0.0, atol=1e-6) is not None
             if "+" in key and i % 10 == 0:
                 properties(r, levels, lo, hi, prop_rng, bad)
     print(json.dumps({"benchmark": "qp_fuzz", "cases": n, "kinds": kinds, "per_solver": count, "violations": bad,

@@ -11,7 +11,7 @@ solver table. Prints one JSON object; every figure comes from this one run.
   tasks, quadprog's own call) against the same calls through qpsolvers.
 - ``solvers``: the hierarchies that qp_interval builds on the same runs, solved by each solver
   of qpctl.hqp: median time and the largest violation of level 0 and of the held levels.
-- ``scaling``: solve_hqp over its bare solves on random hierarchies of 2 and 7 commands with
+- ``scaling``: solve_hqp over its bare solves on random hierarchies of 2, 7 and 12 commands with
   8 to 128 rows: the overhead is about constant, so the ratio falls as the solves grow.
 """
 
@@ -27,7 +27,7 @@ import numpy as np
 import qpsolvers
 import quadprog
 
-from qpctl.blend.qp import qp_interval
+from qpctl.sharing import qp_interval
 from qpctl.features.corridor import corridor_jacobian
 from qpctl.hqp import SOLVER_OPTIONS, SOLVERS, quiet_stdout, solve_hqp
 from qpctl.task import interval, track
@@ -80,17 +80,17 @@ def solver_table(problems) -> dict:
 
 def guideline_calls(config, robot, obs) -> list:
     """The arguments of every qp_guideline call in one controller run over ``obs``."""
-    from qpctl import controller
-    from qpctl.blend.qp import qp_guideline
+    from qpctl.sharing import guideline  # the modes call qp_guideline through this module
+    from qpctl.sharing.guideline import qp_guideline
 
     calls = []
-    controller.qp_guideline = lambda *a, **k: (calls.append((a, k)), qp_guideline(*a, **k))[1]
+    guideline.qp_guideline = lambda *a, **k: (calls.append((a, k)), qp_guideline(*a, **k))[1]
     try:
         ctrl = SharedController(config, robot)
         for o in obs:
             ctrl.step(o)
     finally:
-        controller.qp_guideline = qp_guideline
+        guideline.qp_guideline = qp_guideline
     return calls
 
 
@@ -98,7 +98,7 @@ def tick_times(solver: str, a, k) -> tuple[float, float, float, float, int]:
     """One recorded tick, in microseconds: its QP step (qp_guideline), solve_hqp on its levels,
     the bare solves of the calls it makes and of one call per level, each timed alone, and the
     number of calls made (all 0 when the closed form needs none)."""
-    from qpctl.blend.qp import blend_tasks, qp_guideline
+    from qpctl.sharing import blend_tasks, qp_guideline
 
     safety, task, v_op, v_r, A, lo, hi, metric = a[:8]
     levels = [lv for lv in (safety, task) if lv] + [blend_tasks(v_op, v_r, A, metric)]
@@ -159,7 +159,7 @@ def step_parts(calls: list) -> dict:
     (blend_tasks: two validated tasks from v_op, v_r and A), quadprog's own call on the problems
     the step poses (its Python wrapper and the solve, without qpsolvers), and the same calls
     through qpsolvers (the bound's denominator)."""
-    from qpctl.blend.qp import blend_tasks
+    from qpctl.sharing import blend_tasks
 
     sharing, alone, through = [], [], []
     for a, _ in calls:
@@ -211,11 +211,11 @@ def overhead_by_solver(config, robot, obs, calls: list) -> dict:
 
 def scaling(rng: np.random.Generator, cases: int = 200) -> dict:
     """How the cascade's overhead over its bare solves shrinks as problems grow: random
-    hierarchies of m commands (2: a wheelchair; 7: an arm's joint velocities), a level of k
+    hierarchies of m commands (2: a wheelchair; 7: an arm's joint velocities; 12: two arms), a level of k
     distance-like rows that the command 0 does not meet (so that it needs a solve), and a
     tracking level below, in a box; solve_hqp against the bare calls it makes."""
     out = {}
-    for m, k in itertools.product((2, 7), (8, 32, 128)):
+    for m, k in itertools.product((2, 7, 12), (8, 32, 128)):
         hqp, bare = [], []
         for _ in range(cases):
             G = rng.normal(size=(k, m))

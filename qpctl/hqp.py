@@ -38,6 +38,7 @@ from typing import Sequence
 import numpy as np
 import qpsolvers
 import quadprog
+import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 from qpsolvers.warnings import SparseConversionWarning
 
@@ -47,11 +48,15 @@ Array = NDArray[np.float64]
 
 REGULARISATION = 1e-11
 WEAK_CURVATURE = 1e-10  # a level's curvature below this (weights scaled to 1) counts as free
-EPS_FLOOR = 1e-14  # below this (curvature at most 1) a solver's factorisation loses P's definiteness
 HOLD_TOL = 1e-10  # a held inequality row (unit norm) may move this far: active-set solvers refuse
 # a feasible set that is a single point of many active rows, which exact holds can leave
-RANK_RTOL = 1e-9  # held rows (unit norm): singular values below this times the largest are zero
-FIXED_SLACK = 1e-9  # an interval row's slack beyond this (rows at unit norm) is held as an equality
+WEIGHT_FLOOR = 1.0  # the regularisation follows a level's smallest weight down to this only
+CHOLESKY_SAFE = 1e-12  # a regularisation below this (curvature at most 1): P goes to quadprog factorised
+POLISH_BELOW = 0.1  # a level whose smallest weight is below this is polished (see _polish)
+POLISH_ACTIVE = 1e-9
+PROX_MU, PROX_ITERS = 1e-7, 8  # proximal-point weight (curvature at most 1) and iterations  # a row within this of its bound counts as active when polishing
+ZERO_ROW = 1e-12  # a task row of smaller norm is a zero row: it constrains and holds nothing
+RANK_TOL = 1e-9  # held rows (unit norm) in the free directions: singular values below this are zero
 # the guarantee: a lower level never raises a higher one's residual r by more than
 # PRIORITY_ABS s + PRIORITY_REL r, s = sqrt(sum rho |a|^2) over the higher level's rows
 PRIORITY_ABS = 1e-9
@@ -62,13 +67,10 @@ PRIORITY_REL = 5e-8
 class SolverSpec:
     """How the cascade calls one solver: its options (tolerances tightened from the defaults,
     which let a held row move by 1e-6 or call an infeasible point solved, osqp#273), whether
-    it takes a warm start, the slack (rows at unit norm) beyond which a row it leaves outside
-    its interval counts as not met (its accuracy), and whether it meets the exact-hierarchy
-    tests (``bench/qp_fuzz.py``); one that does not is refused for more than one level."""
+    it takes a warm start, and whether it meets the exact-hierarchy tests (``bench/qp_fuzz.py``); one that does not is refused for more than one level."""
 
     options: dict = field(default_factory=dict)
     warm_start: bool = False
-    slack_tol: float = FIXED_SLACK
     strict: bool = True
 
 
@@ -186,9 +188,9 @@ def quiet_stdout():
         os.close(saved)
 
 
-def _solve(P, q, G, h, solver: str, initvals) -> Array:
+def _solve(P, q, G, h, solver: str, initvals, factor=None) -> Array:
     if solver == "quadprog":
-        return _quadprog(P, q, G, h)
+        return _quadprog(P, q, G, h, factor)
     spec = SOLVER_SPECS[solver]
     problem = qpsolvers.Problem(P, q, G, h)
     kwargs = dict(spec.options)
@@ -209,12 +211,14 @@ def _solve(P, q, G, h, solver: str, initvals) -> Array:
     return np.asarray(sol.x, dtype=float)
 
 
-def _quadprog(P, q, G, h) -> Array:
+def _quadprog(P, q, G, h, factor=None) -> Array:
     """quadprog called as qpsolvers calls it (min 1/2 x'Px + q'x s.t. G x <= h is its
     max -1/2 x'Px - q'x s.t. -G x >= -h), without the checks and conversions around the call,
-    which cost as much as the solve on these small problems."""
+    which cost as much as the solve on these small problems. ``factor``: R^-1 (upper
+    triangular, R'R = P), given instead of P."""
     try:
-        x = quadprog.solve_qp(P, -q, -G.T, -h)[0]
+        x = (quadprog.solve_qp(P, -q, -G.T, -h) if factor is None
+             else quadprog.solve_qp(factor, -q, -G.T, -h, 0, True))[0]
     except ValueError as exc:  # "constraints are inconsistent", "matrix G is not positive definite"
         raise SolverError(f"quadprog found no solution: {exc}") from None
     if not np.isfinite(x.sum()):
@@ -222,14 +226,15 @@ def _quadprog(P, q, G, h) -> Array:
     return x
 
 
-def _solve_robustly(P, q, G, h, solver: str, initvals, fallback: Sequence[str]) -> tuple[Array, str, list[str]]:
+def _solve_robustly(P, q, G, h, solver: str, initvals, fallback: Sequence[str], factor=None
+                    ) -> tuple[Array, str, list[str]]:
     """``solver`` first, then each of ``fallback``: an active-set solver can refuse a level
     whose feasible set is a sliver (a vertex of the box), which another solver may still
     solve. Returns the solution, the solver that found it and the refusals before it."""
     errors = []
     for name in dict.fromkeys((solver, *fallback)):
         try:
-            return _solve(P, q, G, h, name, initvals if name == solver else None), name, errors
+            return _solve(P, q, G, h, name, initvals if name == solver else None, factor), name, errors
         except Exception as exc:  # noqa: BLE001 - a solver's own exception is one more refusal
             errors.append(f"{name}: {exc}")
     raise SolverError("; ".join(errors))
@@ -266,22 +271,27 @@ class _Held:
         if not M.size:
             return
         _, s, vt = np.linalg.svd(M)
-        rank = int(np.count_nonzero(s > RANK_RTOL * max(s[0], 1e-300)))
+        # absolute: the rows are unit and N orthonormal, so s says how much of each row is left
+        # in the free directions; a row almost orthogonal to them (s ~ 1e-12) holds nothing
+        rank = int(np.count_nonzero(s > RANK_TOL))
         basis = vt[rank:].T
         self.N = basis if self.N is None else self.N @ basis
 
 
-def _regularised(H: Array, eps: float, weak_below: float) -> tuple[Array, Array | None]:
-    """H + eps on the directions H leaves (nearly) free only, and the projector on those
-    directions (None when there are none): a uniform eps I would bias a level whose rows fix
-    u, by eps / sigma_min^2 along a weak direction, for nothing."""
+def _regularised(H: Array, eps: float, weak_below: float) -> tuple[Array, Array | None, Array | None]:
+    """H + eps on the directions H leaves (nearly) free only, the projector on those
+    directions and an upper-triangular U with U U' = (H + eps)^-1 (both None when there are
+    none): a uniform eps I would bias a level whose rows fix u, by eps / sigma_min^2 along a
+    weak direction, for nothing. U lets quadprog skip the Cholesky factorisation, which the
+    rounding of H can make fail when eps is far below H's scale."""
     lam, V = np.linalg.eigh(H)
     weak = lam < weak_below
     if not weak.any():
-        return H, None
+        return H, None, None
     Vw = V[:, weak]
     # (a weak eigenvalue may come out of the rounding slightly negative)
-    return (V * np.where(weak, np.maximum(lam, 0.0) + eps, lam)) @ V.T, Vw @ Vw.T
+    lam = np.where(weak, np.maximum(lam, 0.0) + eps, lam)
+    return (V * lam) @ V.T, Vw @ Vw.T, scipy.linalg.rq(V / np.sqrt(lam), mode="economic")[0]
 
 
 _BOX2 = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
@@ -299,7 +309,7 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
     weighted 1e-9 of the largest must not trade its slack for a smaller command."""
     u, N = held.u, held.N
     least = float(rho.min())
-    eps, weak_below = max(regularisation * least, EPS_FLOOR), WEAK_CURVATURE * least
+    eps, weak_below = regularisation * max(least, WEIGHT_FLOOR), WEAK_CURVATURE * least
     n, r = u.size, held.free
     C, d = held.rows()
     if N is None:
@@ -347,7 +357,7 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
         q[:r] = curv * u - num
     elif eq.any():
         Ae, be, re = AN[eq], l_[eq] - y[eq], rho[eq]
-        P[:r, :r], weak = _regularised((Ae.T * re) @ Ae, eps, weak_below)
+        P[:r, :r], weak, Uz = _regularised((Ae.T * re) @ Ae, eps, weak_below)
         q[:r] = -(Ae.T * re) @ be
         if weak is not None:
             q[:r] += eps * (weak @ Nu)
@@ -356,31 +366,89 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
         q[:r] = eps * Nu
     if k:
         P[r + np.arange(k), r + np.arange(k)] = rho[inter]
-    return P, q, G, h
+    factor = unregularised = None  # (a diagonal P needs no factor: its Cholesky cannot fail)
+    if least < POLISH_BELOW:
+        if eps < CHOLESKY_SAFE and eq.any() and diagonal is None and Uz is not None:
+            factor = np.zeros_like(P)
+            factor[:r, :r] = Uz
+            factor[r + np.arange(k), r + np.arange(k)] = rho[inter] ** -0.5
+        P0, q0 = P.copy(), q.copy()
+        if diagonal is not None:
+            P0[idx, idx], q0[:r] = den, den * u - num
+        elif eq.any():
+            P0[:r, :r], q0[:r] = (Ae.T * re) @ Ae, -(Ae.T * re) @ be
+        else:
+            P0[idx, idx], q0[:r] = 0.0, 0.0
+        unregularised = (P0, q0)
+    return P, q, G, h, factor, unregularised
+
+
+def _proximal(P0, q0, G, h, x, solver: str) -> Array:
+    """The level without the regularisation's bias: proximal-point iterations
+    x_{k+1} = argmin f(x) + mu/2 ||x - x_k||^2 (f the unregularised objective), each polished.
+    A regularisation eps ||u||^2 small enough not to trade a level's smallest weight for a
+    smaller command leaves P so ill-conditioned that a dual active-set solve goes wrong; mu
+    keeps each solve well conditioned, and on a QP the iterations reach the exact optimum in
+    a few steps once the active set settles."""
+    f = lambda v: 0.5 * v @ P0 @ v + q0 @ v  # noqa: E731
+    x = _polish(P0, q0, G, h, x)
+    P = P0 + PROX_MU * np.eye(x.size)
+    for _ in range(PROX_ITERS):
+        try:
+            nxt = _polish(P0, q0, G, h, _solve(P, q0 - PROX_MU * x, G, h, solver, x))
+        except SolverError:
+            break
+        if not f(nxt) < f(x) - 1e-15 * (1.0 + abs(f(x))):
+            break
+        x = nxt
+    return x
+
+
+def _polish(P0, q0, G, h, x) -> Array:
+    """The level's solution without the regularisation's bias, on the active set the solver
+    found (as OSQP polishes): a regularisation far below the level's smallest weight makes a
+    dual active-set solve inaccurate, one near it trades that weight's slack for a smaller u.
+    On the rows active at x, the unregularised objective is minimised exactly (least squares
+    in their null space, the least move); kept only if feasible and no worse."""
+    active = G @ x - h > -POLISH_ACTIVE
+    Ga = G[active]
+    if Ga.shape[0]:
+        _, s, vt = np.linalg.svd(Ga)
+        rank = int(np.count_nonzero(s > RANK_TOL))  # (G's rows are at unit norm)
+        Z = vt[rank:].T
+    else:
+        Z = np.eye(x.size)
+    if not Z.shape[1]:
+        return x
+    grad = P0 @ x + q0
+    y = np.linalg.lstsq(Z.T @ P0 @ Z, -Z.T @ grad, rcond=RANK_TOL)[0]
+    polished = x + Z @ y
+    f = lambda v: 0.5 * v @ P0 @ v + q0 @ v  # noqa: E731
+    if (G @ polished - h).max(initial=0.0) <= HOLD_TOL and f(polished) <= f(x):
+        return polished
+    return x
 
 
 def _unit_rows(A, l_, h_):
     """The rows at unit norm (bounds scaled alike), and which rows are not zero."""
     norm = np.sqrt(np.einsum("ij,ij->i", A, A))
-    live = norm > 1e-12
+    live = norm > ZERO_ROW
     norm = np.where(live, norm, 1.0)
-    return A / norm[:, None], l_ / norm, h_ / norm, live
+    return np.where(live[:, None], A / norm[:, None], 0.0), l_ / norm, h_ / norm, live
 
 
-def _hold(held: _Held, A, l_, h_, slack: Array | None, slack_tol: float) -> None:
-    """Hold a level at its optimum (rows at unit norm): equality rows and rows with a slack
-    beyond ``slack_tol`` exactly, met interval rows as inequalities. ``slack`` None: a level
-    of interval rows met as they are. (A row with a slack held as an inequality at the value
-    it has would be exact too, its slack being the least the level allows, but as a sliver.)"""
+def _hold(held: _Held, A, l_, h_) -> None:
+    """Hold a level at its optimum (rows at unit norm): its equality rows exactly, by
+    elimination; its interval rows each at the value it has, as inequalities l <= a u <= y
+    (or y <= a u <= h): no row may then get worse, and as the level's slacks were the least
+    it allows, none gets better at another's expense. Held this way an interval row is a slab
+    at least h - l wide, never the sliver an equality held as two inequalities is."""
     live = A.any(axis=1)
-    if slack is None:
-        held.add_inequalities(A[live], l_[live], h_[live])
-        return
-    fixed = live & ((l_ == h_) | (np.abs(slack) > slack_tol))
-    met = live & ~fixed
+    eq = live & (l_ == h_)
+    met = live & ~eq
     held.add_inequalities(A[met], l_[met], h_[met])
-    if fixed.any():
-        held.add_equalities(A[fixed])
+    if eq.any():
+        held.add_equalities(A[eq])
 
 
 def solve_hqp(
@@ -453,7 +521,6 @@ def solve_hqp(
 
 def _cascade(stack, lo, hi, C0, d0, u, solver, fallback, regularisation, warm, trace, diagonal, spent) -> HQPResult:
     """The levels one after another (see the module's docstring)."""
-    spec = SOLVER_SPECS[solver]
     free = hi - lo > 1e-12
     # components the box pins (level 0 collapsed to the fallback point) are held from the start
     held = _Held(u, None if free.all() else np.eye(lo.size)[:, free], C0, d0)
@@ -468,6 +535,9 @@ def _cascade(stack, lo, hi, C0, d0, u, solver, fallback, regularisation, warm, t
     # what a move of u by one unit does to each level's residual: the holds' tolerances are
     # in u, so the guarantee's absolute part is too
     scale = np.sqrt(np.add.reduceat(stack.rho * np.einsum("ij,ij->i", stack.A, stack.A), stack.starts))
+    # plus what rows of norm below ZERO_ROW (held as zero rows, holding nothing) may move
+    scale = PRIORITY_ABS * scale + ZERO_ROW * np.sqrt(np.add.reduceat(stack.rho, stack.starts)) * max(
+        1.0, float(np.max(np.abs(np.concatenate([lo, hi])))))
     for p in range(last + 1):
         s, e = stack.bounds(p)
         # rows at unit norm, weights scaled so that the largest is 1: the level's curvature is
@@ -481,31 +551,33 @@ def _cascade(stack, lo, hi, C0, d0, u, solver, fallback, regularisation, warm, t
             break
         if p < last and not has_eq[p] and not w_u[s:e].any():
             if trace is not None:  # what a plain cascade would solve here, for the benchmarks' floor
-                trace.append(_level_problem(A, l_, h_, rho, held, lo, hi, regularisation) + (False,))
-            _hold(held, A, l_, h_, None, spec.slack_tol)
+                trace.append(_level_problem(A, l_, h_, rho, held, lo, hi, regularisation)[:4] + (False,))
+            _hold(held, A, l_, h_)
             primal.append(_NO_PRIMAL)
             solved_by.append("held")
             continue
-        P, q, G, h = _level_problem(A, l_, h_, rho, held, lo, hi, regularisation,
-                                    diagonal if p == last and held.N is None else None)
+        P, q, G, h, factor, unregularised = _level_problem(A, l_, h_, rho, held, lo, hi, regularisation,
+                                                           diagonal if p == last and held.N is None else None)
         if trace is not None:
             trace.append((P, q, G, h, True))
         t0 = time.perf_counter()
         try:
-            x, by, errors = _solve_robustly(P, q, G, h, solver, _warm_start(warm, p, held, q.size), fallback)
+            x, by, errors = _solve_robustly(P, q, G, h, solver, _warm_start(warm, p, held, q.size), fallback, factor)
         except SolverError as exc:
             spent += time.perf_counter() - t0
             if p == 0:
                 return HQPResult(u, (), f"failed: level 1: {exc}", spent, solved_by=("",) * (last + 1))
             status, truncated = f"truncated: level {p + 1}: {exc}", p + 1
             break
+        if unregularised is not None:
+            x = _proximal(*unregularised, G, h, x, by)
         spent += time.perf_counter() - t0
         refusals += [f"level {p + 1}: {err}" for err in errors]
         r = held.free
         cand = held.u + (x[:r] if held.N is None else held.N @ x[:r])
         cand = np.minimum(np.maximum(cand, lo), hi)
         w = stack.slack(cand)
-        raised = stack.residuals(w)[:p] > best[:p] * (1.0 + PRIORITY_REL) + PRIORITY_ABS * scale[:p]
+        raised = stack.residuals(w)[:p] > best[:p] * (1.0 + PRIORITY_REL) + scale[:p]
         if p and raised.any():
             status = (f"truncated: level {p + 1}: {by}'s solution raises level {int(np.argmax(raised)) + 1}'s "
                       "residual beyond the guarantee")
@@ -517,8 +589,7 @@ def _cascade(stack, lo, hi, C0, d0, u, solver, fallback, regularisation, warm, t
         solved_by.append(by)
         if p < last:
             best[p] = float(np.sqrt(stack.rho[s:e] @ (w_u[s:e] * w_u[s:e])))
-            y = A @ u
-            _hold(held, A, l_, h_, y - np.minimum(np.maximum(y, l_), h_), SOLVER_SPECS[by].slack_tol)
+            _hold(held, A, l_, h_)
     solved_by += [""] * (last + 1 - len(solved_by))
     return HQPResult(u, stack.results(w_u), status, spent, tuple(primal), truncated_at=truncated,
                      solved_by=tuple(solved_by), fallbacks=tuple(refusals))

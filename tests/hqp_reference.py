@@ -19,7 +19,7 @@ import warnings
 import numpy as np
 import qpsolvers
 
-RANK_RTOL = 1e-9  # singular values below this times the largest count as zero
+RANK_TOL = 1e-9  # singular values of unit rows in orthonormal free directions below this are zero
 SLACK_ATOL = 1e-9  # a slack below this (rows at unit norm) counts as met
 REFERENCE_OPTIONS = {
     "proxqp": dict(eps_abs=1e-12, eps_rel=0.0),
@@ -49,7 +49,10 @@ def _null_basis(M, N):
     if M.shape[0] == 0 or N.shape[1] == 0:
         return N
     _, s, vt = np.linalg.svd(M)
-    rank = int(np.sum(s > RANK_RTOL * max(s[0], 1e-300))) if s.size else 0
+    # absolute: M's rows are unit rows seen in the orthonormal directions N, so a singular
+    # value is how much of them is left there (relative to the largest, a row almost
+    # orthogonal to N would still count as holding a direction)
+    rank = int(np.sum(s > RANK_TOL)) if s.size else 0
     return N @ vt[rank:].T
 
 
@@ -61,7 +64,7 @@ def elimination_optimum(levels, n: int) -> tuple[np.ndarray, list[float]]:
         sq = np.sqrt(rho)
         M, c = (A * sq[:, None]) @ N, sq * (b - A @ u)
         if N.shape[1]:
-            z = np.linalg.lstsq(M, c, rcond=RANK_RTOL)[0]
+            z = np.linalg.lstsq(M, c, rcond=RANK_TOL)[0]
             u = u + N @ z
         unit = A / np.linalg.norm(A, axis=1, keepdims=True).clip(1e-300)
         N = _null_basis(unit @ N, N)
@@ -189,19 +192,3 @@ def random_case(rng: np.random.Generator):
         hi = lo + rng.uniform(0.05, 2.0, m)
     return levels, lo, hi, "equality_free" if (far and only_eq) else "general"
 
-
-def conditioning(levels, n: int) -> float:
-    """The largest condition number (over nonzero singular values) of a level's unit rows in
-    the directions the levels above leave free: how much rounding at one level can move the
-    next ones' optimum. Equality holds only, as :func:`elimination_optimum`."""
-    N, worst = np.eye(n), 1.0
-    for level in levels:
-        A = _rows(level)[0]
-        unit = A / np.linalg.norm(A, axis=1, keepdims=True).clip(1e-300)
-        if N.shape[1]:
-            s = np.linalg.svd(unit @ N, compute_uv=False)
-            s = s[s > RANK_RTOL * max(s[0], 1e-300)] if s.size else s
-            if s.size:
-                worst = max(worst, float(s[0] / s[-1]))
-        N = _null_basis(unit @ N, N)
-    return worst

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import qpsolvers
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from qpctl.hqp import SOLVER_SPECS, SOLVERS, solve_hqp
@@ -330,8 +330,9 @@ def test_equality_hierarchies_reach_the_elimination_optimum(seed, shape, scaled)
         A = rng.normal(size=(k, m)) * (rng.choice([0.1, 10.0], size=(k, 1)) if scaled else 1.0)
         levels.append([equality(f"l{p}", A, rng.normal(size=k), rng.uniform(0.1, 10, k))])
     lo, hi = -1000.0 * np.ones(m), 1000.0 * np.ones(m)
-    r = solve_hqp(levels, lo, hi, fallback=())
     u, ref = elimination_optimum(levels, m)
+    assume(np.all(np.abs(u) < 999.0))  # the closed form holds where no bound binds
+    r = solve_hqp(levels, lo, hi, fallback=())
     assert r.ok, r.status
     got = [lv.residual for lv in r.levels]
     assert lexicographically_worse(got, ref, [level_scale(lv, u) for lv in levels]) is None, (got, ref)
@@ -411,11 +412,11 @@ def test_a_level_no_solver_solves_truncates_honestly(monkeypatch):
     calls = []
     real = hqp_module._solve
 
-    def second_fails(P, q, G, h, solver, initvals):
+    def second_fails(P, q, G, h, solver, initvals, factor=None):
         calls.append(solver)
         if len(calls) >= 2:
             raise hqp_module.SolverError(f"{solver} refused on purpose")
-        return real(P, q, G, h, solver, initvals)
+        return real(P, q, G, h, solver, initvals, factor)
 
     monkeypatch.setattr(hqp_module, "_solve", second_fails)
     r = solve_hqp(levels, lo, hi)
