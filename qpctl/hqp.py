@@ -13,12 +13,18 @@ over (z, w) (rho scaled so that its largest is 1; an equality row's slack is a_i
 in the objective). u_p is the command of the levels above and N an orthonormal basis of the
 directions they leave free. After the level, its rows are held at the optimum:
 
-- its equality rows, and the interval rows it could not meet (nonzero slack), exactly, by
-  elimination: N <- N null(A_fixed N), from an SVD (a rank-revealing factorisation). This is
-  what keeps the cascade exact at every size: a met equality held as a thin slab of
-  inequalities leaves the levels below a sliver that active-set solvers misjudge.
-- the interval rows it meets, as inequalities at their bounds (or at the value they have, if
-  the solver left them a rounding error outside).
+- its equality rows exactly, by elimination: N <- N null(A_eq N), from an SVD (a
+  rank-revealing factorisation). This is what keeps the cascade exact at every size: a met
+  equality held as a thin slab of inequalities leaves the levels below a sliver that
+  active-set solvers misjudge.
+- its interval rows as inequalities at the value each has (l <= a u <= max(h, a u)): no row
+  can get worse, and since the level's slacks were the least it allows, none can get better
+  at another's expense. Such a slab is at least h - l wide.
+
+A level whose smallest weight is far below its largest is solved with proximal iterations
+and an active-set polish (:func:`_proximal`): the regularisation that makes each QP strictly
+convex would otherwise trade that weight's slack for a smaller command, or, made small enough
+not to, leave the solve ill-conditioned.
 
 z = 0 (the higher levels' command) is always feasible, so a level can only fail numerically.
 A level whose solution still raises a higher level's residual r by more than PRIORITY_ABS +
@@ -38,7 +44,6 @@ from typing import Sequence
 import numpy as np
 import qpsolvers
 import quadprog
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 from qpsolvers.warnings import SparseConversionWarning
 
@@ -48,10 +53,8 @@ Array = NDArray[np.float64]
 
 REGULARISATION = 1e-11
 WEAK_CURVATURE = 1e-10  # a level's curvature below this (weights scaled to 1) counts as free
-HOLD_TOL = 1e-10  # a held inequality row (unit norm) may move this far: active-set solvers refuse
+HOLD_TOL = 1e-11  # a held inequality row (unit norm) may move this far: active-set solvers refuse
 # a feasible set that is a single point of many active rows, which exact holds can leave
-WEIGHT_FLOOR = 1.0  # the regularisation follows a level's smallest weight down to this only
-CHOLESKY_SAFE = 1e-12  # a regularisation below this (curvature at most 1): P goes to quadprog factorised
 POLISH_BELOW = 0.1  # a level whose smallest weight is below this is polished (see _polish)
 POLISH_ACTIVE = 1e-9
 PROX_MU, PROX_ITERS = 1e-7, 8  # proximal-point weight (curvature at most 1) and iterations  # a row within this of its bound counts as active when polishing
@@ -188,9 +191,9 @@ def quiet_stdout():
         os.close(saved)
 
 
-def _solve(P, q, G, h, solver: str, initvals, factor=None) -> Array:
+def _solve(P, q, G, h, solver: str, initvals) -> Array:
     if solver == "quadprog":
-        return _quadprog(P, q, G, h, factor)
+        return _quadprog(P, q, G, h)
     spec = SOLVER_SPECS[solver]
     problem = qpsolvers.Problem(P, q, G, h)
     kwargs = dict(spec.options)
@@ -211,14 +214,12 @@ def _solve(P, q, G, h, solver: str, initvals, factor=None) -> Array:
     return np.asarray(sol.x, dtype=float)
 
 
-def _quadprog(P, q, G, h, factor=None) -> Array:
+def _quadprog(P, q, G, h) -> Array:
     """quadprog called as qpsolvers calls it (min 1/2 x'Px + q'x s.t. G x <= h is its
     max -1/2 x'Px - q'x s.t. -G x >= -h), without the checks and conversions around the call,
-    which cost as much as the solve on these small problems. ``factor``: R^-1 (upper
-    triangular, R'R = P), given instead of P."""
+    which cost as much as the solve on these small problems."""
     try:
-        x = (quadprog.solve_qp(P, -q, -G.T, -h) if factor is None
-             else quadprog.solve_qp(factor, -q, -G.T, -h, 0, True))[0]
+        x = quadprog.solve_qp(P, -q, -G.T, -h)[0]
     except ValueError as exc:  # "constraints are inconsistent", "matrix G is not positive definite"
         raise SolverError(f"quadprog found no solution: {exc}") from None
     if not np.isfinite(x.sum()):
@@ -226,15 +227,14 @@ def _quadprog(P, q, G, h, factor=None) -> Array:
     return x
 
 
-def _solve_robustly(P, q, G, h, solver: str, initvals, fallback: Sequence[str], factor=None
-                    ) -> tuple[Array, str, list[str]]:
+def _solve_robustly(P, q, G, h, solver: str, initvals, fallback: Sequence[str]) -> tuple[Array, str, list[str]]:
     """``solver`` first, then each of ``fallback``: an active-set solver can refuse a level
     whose feasible set is a sliver (a vertex of the box), which another solver may still
     solve. Returns the solution, the solver that found it and the refusals before it."""
     errors = []
     for name in dict.fromkeys((solver, *fallback)):
         try:
-            return _solve(P, q, G, h, name, initvals if name == solver else None, factor), name, errors
+            return _solve(P, q, G, h, name, initvals if name == solver else None), name, errors
         except Exception as exc:  # noqa: BLE001 - a solver's own exception is one more refusal
             errors.append(f"{name}: {exc}")
     raise SolverError("; ".join(errors))
@@ -278,20 +278,17 @@ class _Held:
         self.N = basis if self.N is None else self.N @ basis
 
 
-def _regularised(H: Array, eps: float, weak_below: float) -> tuple[Array, Array | None, Array | None]:
-    """H + eps on the directions H leaves (nearly) free only, the projector on those
-    directions and an upper-triangular U with U U' = (H + eps)^-1 (both None when there are
-    none): a uniform eps I would bias a level whose rows fix u, by eps / sigma_min^2 along a
-    weak direction, for nothing. U lets quadprog skip the Cholesky factorisation, which the
-    rounding of H can make fail when eps is far below H's scale."""
+def _regularised(H: Array, eps: float, weak_below: float) -> tuple[Array, Array | None]:
+    """H + eps on the directions H leaves (nearly) free only, and the projector on those
+    directions (None when there are none): a uniform eps I would bias a level whose rows fix
+    u, by eps / sigma_min^2 along a weak direction, for nothing."""
     lam, V = np.linalg.eigh(H)
     weak = lam < weak_below
     if not weak.any():
-        return H, None, None
+        return H, None
     Vw = V[:, weak]
     # (a weak eigenvalue may come out of the rounding slightly negative)
-    lam = np.where(weak, np.maximum(lam, 0.0) + eps, lam)
-    return (V * lam) @ V.T, Vw @ Vw.T, scipy.linalg.rq(V / np.sqrt(lam), mode="economic")[0]
+    return (V * np.where(weak, np.maximum(lam, 0.0) + eps, lam)) @ V.T, Vw @ Vw.T
 
 
 _BOX2 = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
@@ -305,11 +302,11 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
     tiny regularisation. ``diagonal`` = (num, den) gives the objective of a level of
     per-component tracking rows (:func:`_separable`, N the identity) with no eigen-decomposition.
     The regularisation is eps ||u||^2, not eps ||z||^2: among equal optima, the least command.
-    It and the curvature that counts as free scale with the level's smallest weight: a row
-    weighted 1e-9 of the largest must not trade its slack for a smaller command."""
+    For a level whose smallest weight is below POLISH_BELOW, whose slack the regularisation
+    could buy, the unregularised (P, q) come last, for :func:`_proximal`."""
     u, N = held.u, held.N
     least = float(rho.min())
-    eps, weak_below = regularisation * max(least, WEIGHT_FLOOR), WEAK_CURVATURE * least
+    eps, weak_below = regularisation, WEAK_CURVATURE
     n, r = u.size, held.free
     C, d = held.rows()
     if N is None:
@@ -357,7 +354,7 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
         q[:r] = curv * u - num
     elif eq.any():
         Ae, be, re = AN[eq], l_[eq] - y[eq], rho[eq]
-        P[:r, :r], weak, Uz = _regularised((Ae.T * re) @ Ae, eps, weak_below)
+        P[:r, :r], weak = _regularised((Ae.T * re) @ Ae, eps, weak_below)
         q[:r] = -(Ae.T * re) @ be
         if weak is not None:
             q[:r] += eps * (weak @ Nu)
@@ -366,12 +363,8 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
         q[:r] = eps * Nu
     if k:
         P[r + np.arange(k), r + np.arange(k)] = rho[inter]
-    factor = unregularised = None  # (a diagonal P needs no factor: its Cholesky cannot fail)
+    unregularised = None
     if least < POLISH_BELOW:
-        if eps < CHOLESKY_SAFE and eq.any() and diagonal is None and Uz is not None:
-            factor = np.zeros_like(P)
-            factor[:r, :r] = Uz
-            factor[r + np.arange(k), r + np.arange(k)] = rho[inter] ** -0.5
         P0, q0 = P.copy(), q.copy()
         if diagonal is not None:
             P0[idx, idx], q0[:r] = den, den * u - num
@@ -380,7 +373,7 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
         else:
             P0[idx, idx], q0[:r] = 0.0, 0.0
         unregularised = (P0, q0)
-    return P, q, G, h, factor, unregularised
+    return P, q, G, h, unregularised
 
 
 def _proximal(P0, q0, G, h, x, solver: str) -> Array:
@@ -556,13 +549,13 @@ def _cascade(stack, lo, hi, C0, d0, u, solver, fallback, regularisation, warm, t
             primal.append(_NO_PRIMAL)
             solved_by.append("held")
             continue
-        P, q, G, h, factor, unregularised = _level_problem(A, l_, h_, rho, held, lo, hi, regularisation,
-                                                           diagonal if p == last and held.N is None else None)
+        P, q, G, h, unregularised = _level_problem(A, l_, h_, rho, held, lo, hi, regularisation,
+                                                   diagonal if p == last and held.N is None else None)
         if trace is not None:
             trace.append((P, q, G, h, True))
         t0 = time.perf_counter()
         try:
-            x, by, errors = _solve_robustly(P, q, G, h, solver, _warm_start(warm, p, held, q.size), fallback, factor)
+            x, by, errors = _solve_robustly(P, q, G, h, solver, _warm_start(warm, p, held, q.size), fallback)
         except SolverError as exc:
             spent += time.perf_counter() - t0
             if p == 0:

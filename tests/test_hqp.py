@@ -412,11 +412,11 @@ def test_a_level_no_solver_solves_truncates_honestly(monkeypatch):
     calls = []
     real = hqp_module._solve
 
-    def second_fails(P, q, G, h, solver, initvals, factor=None):
+    def second_fails(P, q, G, h, solver, initvals):
         calls.append(solver)
         if len(calls) >= 2:
             raise hqp_module.SolverError(f"{solver} refused on purpose")
-        return real(P, q, G, h, solver, initvals, factor)
+        return real(P, q, G, h, solver, initvals)
 
     monkeypatch.setattr(hqp_module, "_solve", second_fails)
     r = solve_hqp(levels, lo, hi)
