@@ -411,3 +411,262 @@ def test_79_composed_with_78(d_min, w, d):
     assert 0.0 <= a_v <= ALPHA_V_MAX
     # closer to danger never means less translational assistance
     assert translational_assistance(danger_activation(d - 0.1, d_min, d_max)) >= a_v - TOL
+
+
+# ---- parameter checks: away from the boundaries, at them, and for the printed forms too ----
+
+
+def _corrected_and_printed(corrected, printed):
+    return [
+        pytest.param(corrected, id=corrected.__name__),
+        pytest.param(printed, id=printed.__name__),
+    ]
+
+
+@pytest.mark.parametrize(
+    "f", _corrected_and_printed(group_distance_activation, group_distance_activation_printed)
+)
+@pytest.mark.parametrize(
+    "z_star, z_min, z_max",
+    [
+        (1.0, 3.0, 5.0),  # z_star = z_min / 3: the rising ramp has zero width
+        (2.0, 3.0, 5.0),  # z_star well above z_min / 3 (inside the plateau)
+        (10.0, 3.0, 50.0),  # z_star above 3 z_min
+        (0.1, 3.0, 2.0),  # z_max = 2 z_min / 3: the falling ramp has zero width
+        (0.1, 3.0, 1.8),  # z_max below 2 z_min / 3 but above z_min / 2
+        (0.1, 3.0, 0.5),  # z_max far below
+        (-1.0, 0.0, 1.0),  # z_min = 0
+        (-5.0, -3.0, 1.0),  # z_min < 0, although z_star < z_min / 3 < 2 z_min / 3 < z_max
+        (-9.0, -3.0, -2.5),  # z_min < 0 with every other inequality of the ordering holding
+    ],
+)
+def test_group_distance_parameters_rejected(f, z_star, z_min, z_max):
+    with pytest.raises(ValueError, match="group_distance_activation needs"):
+        f(0.5, z_star, z_min, z_max)
+
+
+@pytest.mark.parametrize(
+    "f", _corrected_and_printed(group_distance_activation, group_distance_activation_printed)
+)
+def test_group_distance_parameters_accepted_next_to_the_boundaries(f):
+    eps = 1e-9
+    for z_star, z_min, z_max in [(1.0 - eps, 3.0, 5.0), (0.1, 3.0, 2.0 + eps), (-1.0, 1e-6, 1.0)]:
+        y = f(np.linspace(-2.0, 6.0, 81), z_star, z_min, z_max)
+        assert np.all(np.isfinite(y))
+
+
+@pytest.mark.parametrize(
+    "f", _corrected_and_printed(group_bearing_activation, group_bearing_activation_printed)
+)
+@pytest.mark.parametrize(
+    "x_min, x_max", [(1.0, 1.0), (2.0, 1.0), (30.0, 0.5), (-1e-9, 1.0), (-5.0, 1.0)]
+)
+def test_group_bearing_parameters_rejected(f, x_min, x_max):
+    with pytest.raises(ValueError, match="group_bearing_activation needs 0 <= x_min < x_max"):
+        f(0.5, x_min, x_max)
+
+
+@pytest.mark.parametrize("f", _corrected_and_printed(danger_activation, danger_activation_printed))
+@pytest.mark.parametrize("d_min, d_max", [(2.0, 2.0), (2.0, 1.0), (20.0, -3.0)])
+def test_danger_parameters_rejected(f, d_min, d_max):
+    with pytest.raises(ValueError, match="danger_activation needs d_min < d_max"):
+        f(0.5, d_min, d_max)
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        # each function checks its own requirement (not left to ramp) and names what it got
+        (lambda: ramp(0.0, 1.0, 1.0), r"ramp needs x0 != x1"),
+        (lambda: ramp(0.0, 1.0, np.nan), r"x1 must be finite, got nan"),
+        (lambda: ramp(0.0, -np.inf, 1.0), r"x0 must be finite, got -inf"),
+        (
+            lambda: interval_activation(0.0, 0.0, 0.0, 1.0, 2.0),  # lower = lower_safe
+            r"interval_activation needs lower < lower_safe <= upper_safe < upper, got "
+            r"0\.0, 0\.0, 1\.0, 2\.0",
+        ),
+        (
+            lambda: interval_activation(0.0, 1.5, 1.0, 2.0, 3.0),  # lower well above lower_safe
+            r"interval_activation needs .* got 1\.5, 1\.0, 2\.0, 3\.0",
+        ),
+        (
+            lambda: interval_activation(0.0, -2.0, -1.0, 1.0, 1.0),  # upper_safe = upper
+            r"interval_activation needs .* got -2\.0, -1\.0, 1\.0, 1\.0",
+        ),
+        (
+            lambda: interval_activation(0.0, -2.0, -1.0, 4.0, 1.0),  # upper well below
+            r"interval_activation needs .* got -2\.0, -1\.0, 4\.0, 1\.0",
+        ),
+        (
+            lambda: interval_activation(0.0, -2.0, 1.0, -1.0, 2.0),  # safe interval reversed
+            r"interval_activation needs",
+        ),
+        (
+            lambda: intention_confidence(0.0, 1.0, 1.0),  # r_u = r_s
+            r"intention_confidence needs r_u < r_s, got r_u=1\.0, r_s=1\.0",
+        ),
+        (
+            lambda: intention_confidence(0.0, 1.0, 7.0),
+            r"intention_confidence needs r_u < r_s, got r_u=7\.0, r_s=1\.0",
+        ),
+        (lambda: assistance_level(0.0, -1e-9), r"assistance_level needs g >= 0, got -1e-09"),
+        (lambda: assistance_level(0.0, -3.0), r"assistance_level needs g >= 0, got -3\.0"),
+        (lambda: assistance_level(0.0, np.nan), r"g must be finite"),
+        (
+            lambda: group_distance_activation(0.0, 2.0, 3.0, 5.0),
+            r"group_distance_activation needs z_min > 0, z_star < z_min/3 and 2 z_min/3 < z_max, "
+            r"got z_star=2\.0, z_min=3\.0, z_max=5\.0",
+        ),
+        (
+            lambda: group_bearing_activation(0.0, 2.0, 1.0),
+            r"group_bearing_activation needs 0 <= x_min < x_max, got x_min=2\.0, x_max=1\.0",
+        ),
+        (
+            lambda: danger_activation(0.0, 2.0, 2.0),
+            r"danger_activation needs d_min < d_max, got d_min=2\.0, d_max=2\.0",
+        ),
+        (
+            lambda: translational_assistance(-1e-9),
+            r"translational_assistance needs alpha_omega in \[0, 1\]",
+        ),
+        (
+            lambda: translational_assistance([0.5, 1.0 + 1e-12]),
+            r"translational_assistance needs alpha_omega in \[0, 1\]",
+        ),
+    ],
+)
+def test_invalid_parameters_are_reported_by_name(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()
+
+
+def test_parameters_at_the_closed_ends_are_accepted():
+    # The non-strict inequalities of each ordering are allowed with equality.
+    x = np.linspace(-5.0, 5.0, 101)
+    h = interval_activation(x, -2.0, 0.5, 0.5, 3.0)  # lower_safe = upper_safe: no safe band
+    assert interval_activation(0.5, -2.0, 0.5, 0.5, 3.0) == 0.0 and np.all((h >= 0) & (h <= 1))
+    assert np.all(h[np.abs(x - 0.5) > 1e-9] > 0.0)
+    assert np.all(assistance_level(x, 0.0) == 0.0)  # g = 0: never any assistance
+    b = group_bearing_activation([-1e-3, 0.0, 1e-3], 0.0, 2.0)  # x_min = 0: no dead band
+    assert b[1] == 0.0 and b[0] > 0.0 and b[2] > 0.0
+    assert translational_assistance([0.0, 1.0]).tolist() == [0.0, ALPHA_V_MAX]
+
+
+# ---- output types: float for a scalar, float64 arrays for any real input ---------------------
+
+ALL_FUNCTIONS = [
+    pytest.param(lambda x: ramp(x, -1.0, 2.0), id="ramp"),
+    pytest.param(lambda x: ramp(x, 2.0, -1.0), id="ramp_down"),
+    pytest.param(lambda x: interval_activation(x, -3.0, -1.0, 1.0, 2.5), id="interval_activation"),
+    pytest.param(lambda x: intention_confidence(x, 2.0, -0.5), id="intention_confidence"),
+    pytest.param(lambda x: assistance_level(x, 0.7), id="assistance_level"),
+    pytest.param(lambda x: group_distance_activation(x, -0.5, 3.0, 2.7), id="group_distance"),
+    pytest.param(
+        lambda x: group_distance_activation_printed(x, -0.5, 3.0, 2.7), id="group_distance_printed"
+    ),
+    pytest.param(lambda x: group_bearing_activation(x, 0.6, 2.2), id="group_bearing"),
+    pytest.param(
+        lambda x: group_bearing_activation_printed(x, 0.6, 2.2), id="group_bearing_printed"
+    ),
+    pytest.param(lambda x: danger_activation(x, -0.8, 1.3), id="danger"),
+    pytest.param(lambda x: danger_activation_printed(x, -0.8, 1.3), id="danger_printed"),
+    # |x| / 4 is exact in either precision and maps the grid [-3, 3] into [0, 1]
+    pytest.param(lambda x: translational_assistance(np.abs(x) / np.float32(4)), id="alpha_v"),
+]
+
+
+@pytest.mark.parametrize("f", ALL_FUNCTIONS)
+def test_scalar_in_plain_float_out(f):
+    # "a float for a scalar": a Python float, not a numpy scalar or a 0-d array
+    for x in [-2.9, -1.0, 0.0, 0.3, 1.7, 3.0, np.float64(0.3), np.float32(0.3), 2]:
+        assert type(f(x)) is float
+
+
+@pytest.mark.parametrize("f", ALL_FUNCTIONS)
+def test_float32_and_integer_input_are_evaluated_in_float64(f):
+    # Features from OpenCV arrive as float32 and grid indices as integers: both are evaluated
+    # exactly as the same values in float64, and the result is a float64 array of the same shape.
+    x32 = np.linspace(-3.0, 3.0, 97, dtype=np.float32).reshape(1, 97)
+    x32[0, ::7] += np.float32(1e-3)  # values with no short binary expansion
+    xint = np.arange(-3, 4).reshape(7, 1)
+    for x in (x32, xint, xint.tolist()):
+        y, ref = f(x), f(np.asarray(x, dtype=np.float64))
+        assert isinstance(y, np.ndarray) and y.dtype == np.float64 and y.shape == np.shape(x)
+        assert np.array_equal(y, ref)
+
+
+# ---- the printed forms, piece by piece as typeset --------------------------------------------
+
+
+def _printed_614(z, z_star, z_min, z_max):
+    # (6.14) as printed, cases in the printed order, first match wins
+    a, b = z_min / 3, 2 * z_min / 3
+    if b <= z <= z_max:
+        return 0.5 + math.cos(math.pi / 2 * (z - b) / (z_max - b))
+    if a < z < b:
+        return 1.0
+    if z_star <= z <= a:
+        return 0.5 - math.cos(math.pi / 2 * (z - z_star) / (a - z_star))
+    return 0.0
+
+
+def _printed_615(x, x_min, x_max):
+    branch = 0.5 - math.cos(math.pi / 2 * (x - x_min) / (x_max - x_min))
+    if x_min <= x <= x_max:
+        return branch
+    if -x_min < x < x_min:
+        return 0.0
+    if -x_max <= x <= -x_min:
+        return branch  # the same expression, not mirrored
+    return 1.0
+
+
+def _printed_78(d, d_min, d_max):
+    if d > d_max:
+        return 0.0
+    if d_min <= d <= d_max:
+        return 1.0 + math.cos(math.pi / 2 * (d - d_min) / (d_max - d_min))
+    return 1.0
+
+
+def _grid_with(lo, hi, points):
+    return np.unique(np.concatenate([np.linspace(lo, hi, 301), points]))
+
+
+@pytest.mark.parametrize(
+    "z_star, z_min, z_max", [(0.5, 3.0, 4.0), (-1.5, 6.0, 4.5), (0.0, 0.9, 7.0)]
+)
+def test_printed_614_closed_form(z_star, z_min, z_max):
+    a, b = z_min / 3, 2 * z_min / 3
+    z = _grid_with(z_star - 2.0, z_max + 2.0, [z_star, a, b, z_max])
+    expected = [_printed_614(v, z_star, z_min, z_max) for v in z]
+    got = group_distance_activation_printed(z, z_star, z_min, z_max)
+    assert np.allclose(got, expected, rtol=0, atol=1e-12)
+    # at z_min / 3 the rising branch has reached only 0.5 - cos(pi/2) = 0.5, then jumps to 1
+    assert group_distance_activation_printed(a, z_star, z_min, z_max) == pytest.approx(0.5)
+    assert group_distance_activation_printed(z_star - 1.0, z_star, z_min, z_max) == 0.0
+    assert group_distance_activation_printed(z_max + 1.0, z_star, z_min, z_max) == 0.0
+
+
+@pytest.mark.parametrize("x_min, x_max", [(1.0, 2.5), (0.0, 1.5), (3.0, 3.2)])
+def test_printed_615_closed_form(x_min, x_max):
+    x = _grid_with(-x_max - 2.0, x_max + 2.0, [-x_max, -x_min, x_min, x_max])
+    expected = [_printed_615(v, x_min, x_max) for v in x]
+    got = group_bearing_activation_printed(x, x_min, x_max)
+    assert np.allclose(got, expected, rtol=0, atol=1e-12)
+    # the positive branch ends at 0.5 at x_max and the function then jumps to 1
+    assert group_bearing_activation_printed(x_max, x_min, x_max) == pytest.approx(0.5)
+    assert group_bearing_activation_printed(x_max + 1e-9, x_min, x_max) == 1.0
+    assert group_bearing_activation_printed(-x_max - 1e-9, x_min, x_max) == 1.0
+
+
+@pytest.mark.parametrize("d_min, d_max", [(1.0, 3.0), (-2.0, 0.5), (0.0, 10.0)])
+def test_printed_78_closed_form(d_min, d_max):
+    d = _grid_with(d_min - 2.0, d_max + 2.0, [d_min, d_max])
+    expected = [_printed_78(v, d_min, d_max) for v in d]
+    assert np.allclose(danger_activation_printed(d, d_min, d_max), expected, rtol=0, atol=1e-12)
+    assert danger_activation_printed(d_min - 1.0, d_min, d_max) == 1.0
+    # halfway the printed branch is 1 + cos(pi/4), the corrected one (1 + cos(pi/2)) / 2
+    mid = (d_min + d_max) / 2
+    assert danger_activation_printed(mid, d_min, d_max) == pytest.approx(1 + math.sqrt(0.5))
+    assert danger_activation(mid, d_min, d_max) == pytest.approx(0.5)

@@ -26,7 +26,6 @@ from hypothesis import strategies as st
 import qpctl.inverse as inverse
 from qpctl.activation import ramp
 from qpctl.inverse import (
-    RCOND,
     continuous_pinv,
     continuous_pinv_projected,
     damped_pinv,
@@ -34,6 +33,9 @@ from qpctl.inverse import (
 )
 
 MU = (1 + math.sqrt(5)) / 2  # Wedin's constant for the spectral norm
+# The relative singular-value cutoff the module documents (RCOND), written here rather than
+# imported, so that a wrong cutoff in the module cannot also move the reference.
+CUTOFF = 1e-10
 STEPS = 300  # samples along each path
 
 seeds = st.integers(0, 2**32 - 1)
@@ -42,9 +44,10 @@ ns = st.integers(2, 4)
 
 
 def pinv(A):
-    # The reference uses the module's cutoff too, so that round-off singular values of a
-    # rank-deficient product (J2 P) are not inverted by numpy's 1e-15 default.
-    return np.linalg.pinv(A, rcond=RCOND)
+    # The reference uses the documented cutoff too (an independent copy, CUTOFF), so that
+    # round-off singular values of a rank-deficient product (J2 P) are not inverted by numpy's
+    # 1e-15 default.
+    return np.linalg.pinv(A, rcond=CUTOFF)
 
 
 def spectral(A) -> float:
@@ -315,7 +318,7 @@ def test_projected_with_binary_task_projector(seed, k, n, m):
     # which pinv(J2 P) would invert (to ~1e15) when the null space is empty, since a matrix
     # whose singular values are all round-off passes any relative cutoff.
     _, sv, vt = np.linalg.svd(J1[h == 1], full_matrices=True)
-    N = vt[int(np.sum(sv > RCOND * sv.max())) if sv.size else 0 :].T
+    N = vt[int(np.sum(sv > CUTOFF * sv.max())) if sv.size else 0 :].T
     assert np.allclose(P, N @ N.T, atol=1e-10)
     expected = N @ pinv(J2 @ N) if N.size else np.zeros((n, m))
     assert np.allclose(continuous_pinv_projected(J2, P), expected, atol=1e-9)
@@ -465,4 +468,239 @@ def test_damped_pinv_tends_to_pinv():
 )
 def test_invalid_input_raises(call):
     with pytest.raises(ValueError):
+        call()
+
+
+# ---- scale: Jacobians far from unit scale, and the relative cutoff ---------------------------
+
+SCALES = [1e-4, 1.0, 1e4]
+
+
+@settings(deadline=None, max_examples=40)
+@given(seed=seeds, k=ks, n=ns, scale=st.sampled_from([1e-4, 1e4]), parallel=st.booleans())
+def test_far_from_unit_scale(seed, k, n, scale, parallel):
+    """(4.4) is homogeneous of degree -1 in J, the projector (4.7) of degree 0, and at binary
+    activations both are the Moore-Penrose objects of the masked Jacobian, whatever its scale.
+    With ``parallel`` the last row is a multiple of the first, so H J is rank deficient and the
+    cutoff must drop a round-off singular value at every scale."""
+    rng = np.random.default_rng(seed)
+    J = rng.normal(size=(k, n))
+    if parallel and k > 1:
+        J[-1] = -1.7 * J[0]
+    sJ = scale * J
+    h_bin = rng.integers(0, 2, size=k).astype(float)
+    X = continuous_pinv(sJ, h_bin)
+    ref = masked(sJ, h_bin)
+    norm = max(spectral(ref), 1e-300)
+    assert np.allclose(X, ref, rtol=0, atol=1e-9 * norm)
+    # Penrose conditions of X for A = H (s J), which X equals at binary activations
+    A = np.diag(h_bin) @ sJ
+    assert np.allclose(A @ X @ A, A, rtol=0, atol=1e-9 * max(spectral(A), 1e-300))
+    assert np.allclose(X @ A @ X, X, rtol=0, atol=1e-9 * norm)
+    P = projector(sJ, h_bin)
+    assert np.allclose(P @ P, P, atol=1e-9) and np.allclose(P, P.T, atol=1e-9)
+    assert np.allclose(A @ P, 0.0, atol=1e-9 * max(spectral(A), 1e-300))
+    # fractional activations: the scale factors out exactly as in pinv(c A) = pinv(A) / c
+    h = rng.uniform(0, 1, size=k)
+    X1 = continuous_pinv(J, h)
+    assert np.allclose(continuous_pinv(sJ, h) * scale, X1, rtol=0, atol=1e-9 * max(spectral(X1), 1))
+    assert np.allclose(projector(sJ, h), projector(J, h), atol=1e-9)
+    J2 = rng.normal(size=(2, n))
+    Pf = projector(J, h)
+    Y1 = continuous_pinv_projected(J2, Pf)
+    Ys = continuous_pinv_projected(scale * J2, Pf) * scale
+    assert np.allclose(Ys, Y1, rtol=0, atol=1e-9 * max(spectral(Y1), 1))
+
+
+def svd_matrix(rng, s):
+    """Square matrix with singular values s and random singular vectors."""
+    n = len(s)
+    U, V = orthonormal(rng, n, n), orthonormal(rng, n, n)
+    return U @ np.diag(s) @ V.T, U, V
+
+
+@pytest.mark.parametrize("scale", SCALES)
+def test_relative_cutoff_decides_rank_at_any_scale(scale):
+    """A singular value 1e-7 below the largest is inverted and one 1e-11 below is not (the
+    documented relative cutoff is 1e-10), at every scale. The second singular value sits far
+    below the first so that the cutoff must be relative to the largest one, not any other."""
+    rng = np.random.default_rng(7)
+    s = scale * np.array([1.0, 1e-4, 1e-7, 1e-11])
+    J, U, V = svd_matrix(rng, s)
+    expected = V[:, :3] @ np.diag(1 / s[:3]) @ U[:, :3].T
+    got = continuous_pinv(J, np.ones(4))
+    assert np.allclose(got, expected, rtol=0, atol=1e-6 * spectral(expected))
+    assert np.allclose(got, pinv(J), rtol=0, atol=1e-6 * spectral(expected))
+    assert spectral(got) == pytest.approx(1 / s[2], rel=1e-6)
+    # the same decision inside the activated inverse of (6.13), with P = I
+    got = continuous_pinv_projected(J, np.eye(4))
+    assert np.allclose(got, expected, rtol=0, atol=1e-6 * spectral(expected))
+
+
+def test_singular_value_at_the_cutoff_counts_as_zero():
+    # "singular values <= RCOND * sigma_max count as zero", equality included
+    X = continuous_pinv(np.diag([1.0, CUTOFF]), [1.0, 1.0])
+    assert np.array_equal(X, np.diag([1.0, 0.0]))
+    X = continuous_pinv(np.diag([1.0, 2 * CUTOFF]), [1.0, 1.0])
+    assert X[1, 1] == pytest.approx(1 / (2 * CUTOFF))
+
+
+def test_subnormal_row_is_not_inverted_to_infinity():
+    # A feature row of subnormal entries has no usable direction; inverting it would give inf.
+    J = np.array([[0.0, 1e-313], [1.0, 0.5]])
+    for h in ([1.0, 0.0], [0.5, 0.0], [1.0, 1.0]):
+        X = continuous_pinv(J, h)
+        assert np.all(np.isfinite(X))
+        assert np.allclose(X[:, 0], 0.0)
+    assert np.array_equal(projector(J[:1], [1.0]), np.eye(2))
+    assert np.all(np.isfinite(continuous_pinv_projected(J[:1], np.diag([0.5, 0.3]))))
+
+
+# ---- degenerate feature sets ------------------------------------------------------------------
+
+
+def test_empty_feature_sets():
+    # A varying feature set can be empty (no person, no doorpost in view): the inverses are
+    # n x 0, the projector the identity, and the secondary task gets an n x 0 inverse too.
+    n = 3
+    empty = np.zeros((0, n))
+    assert continuous_pinv(empty, []).shape == (n, 0)
+    assert np.array_equal(projector(empty, []), np.eye(n))
+    P = projector(np.random.default_rng(2).normal(size=(1, n)), [0.4])
+    for Pi in (P, np.eye(n), np.zeros((n, n))):
+        X = continuous_pinv_projected(empty, Pi)
+        assert X.shape == (n, 0)
+    assert damped_pinv(empty, 0.1).shape == (n, 0)
+
+
+def test_tiny_activations_are_continuous_at_zero():
+    # Products of activations near 1e-200 underflow to 0; the remaining subsets still count, so
+    # the result is the limit at h_i = 0 (within 2 M ||dh||_1, here ~1e-200).
+    rng = np.random.default_rng(5)
+    J = rng.normal(size=(4, 3))
+    for tiny in ([1e-200, 1e-200, 0.5, 0.3], [1e-200, 1e-180, 1e-170, 0.7]):
+        at_zero = np.where(np.array(tiny) < 1e-100, 0.0, tiny)
+        assert np.allclose(continuous_pinv(J, tiny), continuous_pinv(J, at_zero), atol=1e-12)
+        assert np.allclose(projector(J, tiny), projector(J, at_zero), atol=1e-12)
+
+
+@settings(deadline=None, max_examples=20)
+@given(seed=seeds, k=ks, n=ns)
+def test_float32_and_integer_input_are_evaluated_in_float64(seed, k, n):
+    # Image features (OpenCV) come as float32: every function evaluates exactly the same values
+    # in float64, so the result matches the float64 call and is float64.
+    rng = np.random.default_rng(seed)
+    J = rng.normal(size=(k, n)).astype(np.float32)
+    h = rng.uniform(0, 1, size=k).astype(np.float32)
+    J2 = rng.normal(size=(2, n)).astype(np.float32)
+    P = projector(rng.normal(size=(1, n)), [0.6]).astype(np.float32)
+    J64, h64, J264, P64 = (np.asarray(a, dtype=np.float64) for a in (J, h, J2, P))
+    Jint = rng.integers(-3, 4, size=(k, n))
+    pairs = [
+        (continuous_pinv(J, h), continuous_pinv(J64, h64)),
+        (continuous_pinv(Jint, h64), continuous_pinv(Jint.astype(float), h64)),
+        (projector(J, h), projector(J64, h64)),
+        (continuous_pinv_projected(J2, P), continuous_pinv_projected(J264, P64)),
+        (damped_pinv(J, 0.05), damped_pinv(J64, 0.05)),
+        (damped_pinv(Jint, 0.05), damped_pinv(Jint.astype(float), 0.05)),
+    ]
+    for got, ref in pairs:
+        assert got.dtype == np.float64
+        assert np.allclose(got, ref, rtol=1e-12, atol=1e-12)
+
+
+# ---- (6.13): eigenvalue snapping and clipping -------------------------------------------------
+
+SNAP = 1e-12  # the documented snapping distance (EIG_SNAP), written here, not imported
+
+
+def count_pinv_calls(monkeypatch):
+    calls = []
+    real = inverse._pinv
+    monkeypatch.setattr(inverse, "_pinv", lambda A: calls.append(A.shape) or real(A))
+    return calls
+
+
+def test_projected_snaps_round_off_eigenvalues(monkeypatch):
+    """Eigenvalues within EIG_SNAP of 0 or 1 are set to 0 or 1: an orthogonal projector with
+    round-off costs one pseudo-inverse, as the binary case of (4.4) does."""
+    calls = count_pinv_calls(monkeypatch)
+    rng = np.random.default_rng(11)
+    Q = orthonormal(rng, 3, 3)
+    J2 = rng.normal(size=(2, 3))
+    P = Q @ np.diag([1.0 - 1e-13, 1e-13, 0.0]) @ Q.T
+    X = continuous_pinv_projected(J2, P)
+    assert len(calls) == 1
+    assert np.allclose(X, Q[:, :1] @ np.linalg.pinv(J2 @ Q[:, :1]), atol=1e-10)
+    calls.clear()
+    P = projector(rng.normal(size=(2, 3)), [1.0, 0.0])  # eigenvalues 1, 1, 0 + round-off
+    calls.clear()
+    continuous_pinv_projected(J2, P)
+    assert len(calls) == 1
+    calls.clear()
+    # at exactly the snapping distance: p = (SNAP, 1 - SNAP, 0.5) -> (0, 1, 0.5): two subsets
+    continuous_pinv_projected(J2, np.diag([SNAP, 1.0 - SNAP, 0.5]))
+    assert sorted(calls) == [(2, 1), (2, 2)]
+    calls.clear()
+    # just outside it all three are fractional: 2^3 subsets, the empty one not inverted
+    continuous_pinv_projected(J2, np.diag([2 * SNAP, 1.0 - 2 * SNAP, 0.5]))
+    assert len(calls) == 7
+
+
+def test_projected_clips_eigenvalues_to_unit_interval():
+    J2 = np.array([[1.0, 2.0, 0.5], [0.0, 1.0, -1.0]])
+    Q = orthonormal(np.random.default_rng(4), 3, 3)
+    inside = continuous_pinv_projected(J2, Q @ np.diag([1.0, 0.3, 0.0]) @ Q.T)
+    outside = continuous_pinv_projected(J2, Q @ np.diag([1.7, 0.3, -0.4]) @ Q.T)
+    assert np.allclose(outside, inside, atol=1e-12)
+    assert np.allclose(continuous_pinv_projected(J2, 2 * np.eye(3)), pinv(J2), atol=1e-12)
+    assert np.array_equal(continuous_pinv_projected(J2, -np.eye(3)), np.zeros((3, 2)))
+
+
+# ---- error messages name the offending argument ----------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: continuous_pinv(np.ones(3), [0.5]), r"J must be a 2-D matrix, got shape \(3,\)"),
+        (lambda: continuous_pinv(np.ones((2, 2, 2)), [0.5, 0.5]), r"J must be a 2-D matrix"),
+        (lambda: continuous_pinv([[np.inf, 1.0]], [0.5]), r"J must be finite"),
+        (
+            lambda: continuous_pinv(np.ones((2, 3)), [0.5]),
+            r"h must have shape \(2,\) to match J \(2, 3\), got \(1,\)",
+        ),
+        (
+            lambda: continuous_pinv(np.ones((2, 3)), [0.5, 1.5]),
+            r"activations h must lie in \[0, 1\]",
+        ),
+        (lambda: projector(np.ones(3), [0.5]), r"J must be a 2-D matrix"),
+        (lambda: projector([[1.0, np.nan]], [0.5]), r"J must be finite"),
+        (
+            lambda: projector(np.ones((1, 2)), [0.5, 0.5]),
+            r"h must have shape \(1,\) to match J \(1, 2\), got \(2,\)",
+        ),
+        (lambda: continuous_pinv_projected(np.ones(2), np.eye(2)), r"J2 must be a 2-D matrix"),
+        (lambda: continuous_pinv_projected([[np.nan, 1.0]], np.eye(2)), r"J2 must be finite"),
+        (lambda: continuous_pinv_projected(np.ones((1, 2)), np.ones(2)), r"P must be a 2-D matrix"),
+        (
+            lambda: continuous_pinv_projected(np.ones((1, 2)), np.full((2, 2), np.inf)),
+            r"P must be finite",
+        ),
+        (
+            lambda: continuous_pinv_projected(np.ones((1, 2)), np.eye(3)),
+            r"P must have shape \(2, 2\) to match J2 \(1, 2\), got \(3, 3\)",
+        ),
+        (lambda: damped_pinv(np.ones(2), 0.1), r"J must be a 2-D matrix"),
+        (lambda: damped_pinv([[np.inf, 0.0]], 0.1), r"J must be finite"),
+        (
+            lambda: damped_pinv(np.ones((1, 2)), 0.0),
+            r"damping must be positive and finite, got 0\.0",
+        ),
+        (lambda: damped_pinv(np.ones((1, 2)), -0.5), r"damping must be positive .*, got -0\.5"),
+        (lambda: damped_pinv(np.ones((1, 2)), np.inf), r"damping must be positive .*, got inf"),
+    ],
+)
+def test_invalid_input_is_reported_by_name(call, message):
+    with pytest.raises(ValueError, match=message):
         call()
