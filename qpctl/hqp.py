@@ -55,7 +55,7 @@ REGULARISATION = 1e-11
 WEAK_CURVATURE = 1e-10  # a level's curvature below this (weights scaled to 1) counts as free
 HOLD_TOL = 1e-11  # a held inequality row (unit norm) may move this far: active-set solvers refuse
 # a feasible set that is a single point of many active rows, which exact holds can leave
-POLISH_BELOW = 0.1  # a level whose smallest weight is below this is polished (see _polish)
+POLISH_BELOW = 1e-2  # a level whose smallest weight is below this is polished (see _polish)
 POLISH_ACTIVE = 1e-9
 PROX_MU, PROX_ITERS = 1e-7, 8  # proximal-point weight (curvature at most 1) and iterations  # a row within this of its bound counts as active when polishing
 ZERO_ROW = 1e-12  # a task row of smaller norm is a zero row: it constrains and holds nothing

@@ -19,6 +19,8 @@ from qpctl.frames import wrap_angle
 
 Array = NDArray[np.float64]
 
+ARRIVED = 0.3  # m: a simulated user this near the goal lets go of the joystick
+
 
 class _Plain:
     """A user whose joystick sends what they intend."""
@@ -34,10 +36,14 @@ class IdealUser(_Plain):
     lookahead: float = 1.5
     omega_max: float = 1.0
 
+    def arrived(self, pose: Array) -> bool:
+        """Within ARRIVED of the goal: the user lets go of the stick."""
+        return bool(np.hypot(self.goal[0] - pose[0], self.goal[1] - pose[1]) < ARRIVED)
+
     def intended(self, t: float, pose: Array) -> Array:
         x, y, th = pose
         to_goal = float(np.hypot(self.goal[0] - x, self.goal[1] - y))
-        if to_goal < 0.3:
+        if to_goal < ARRIVED:
             return np.zeros(2)
         tx = min(x + self.lookahead, float(self.goal[0]))
         ty = float(self.goal[1]) if tx >= self.goal[0] else 0.0
@@ -54,6 +60,10 @@ class DriftUser(_Plain):
     omega: float = -0.3
 
     def intended(self, t: float, pose: Array) -> Array:
+        # the drift is the hand's bias on the stick: a user who has arrived lets go of it (a
+        # drift added to a released stick turned the chair on the spot after its goal)
+        if self.base.arrived(pose):
+            return np.zeros(2)
         return self.base.intended(t, pose) + np.array([0.0, self.omega])
 
 
@@ -74,6 +84,8 @@ class JerkyUser(_Plain):
         return cls(base, starts, rng.uniform(0.3, 0.6, n), rng.choice([-1.0, 1.0], n), amp)
 
     def intended(self, t: float, pose: Array) -> Array:
+        if self.base.arrived(pose):  # a released stick has no spikes
+            return np.zeros(2)
         active = (self.starts <= t) & (t < self.starts + self.lengths)
         return self.base.intended(t, pose) + np.array([0.0, self.amp * float(np.sum(self.signs[active]))])
 

@@ -5,6 +5,8 @@ Property tests run at least 2,000 examples each (the issue's floor for CI).
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 import qpsolvers
@@ -15,7 +17,9 @@ from qpctl.hqp import SOLVER_SPECS, SOLVERS, solve_hqp
 from qpctl.robot import Limits
 from qpctl.task import Task, barrier_constraint, distance_constraint, equality, interval, stack, track
 
-N = 2000
+# examples per property: 2,000 in CI (the floor of the first QP issue); HQP_EXAMPLES lowers it
+# for mutation testing, where each mutant reruns the file (scripts/mutation_score.py)
+N = int(os.environ.get("HQP_EXAMPLES", 2000))
 coef = st.floats(-3.0, 3.0, allow_nan=False)
 val = st.floats(-2.0, 2.0, allow_nan=False)
 
@@ -292,7 +296,7 @@ clear_coef = st.one_of(st.just(0.0), st.floats(0.05, 3.0), st.floats(-3.0, -0.05
 
 
 @pytest.mark.filterwarnings("ignore::UserWarning")  # the reference's clarabel fallback: sparse conversion notes
-@settings(deadline=None, max_examples=300)
+@settings(deadline=None, max_examples=max(N * 3 // 20, 20))
 @given(box=boxes(), levels=hierarchies(clear_coef))
 def test_the_shortcuts_give_the_plain_cascades_optimum(box, levels):
     """Levels met as they come, the separable last level and the stacked checks against a
@@ -317,7 +321,7 @@ from hqp_reference import (  # noqa: E402
 ISSUE_SHAPES = [(7, (3, 3, 3)), (7, (2, 2, 2)), (3, (1, 1, 2)), (12, (4, 3, 4)), (6, (2, 3, 2)), (3, (1, 1))]
 
 
-@settings(deadline=None, max_examples=400)
+@settings(deadline=None, max_examples=max(N // 5, 20))
 @given(seed=st.integers(0, 2**32 - 1), shape=st.sampled_from(ISSUE_SHAPES), scaled=st.booleans())
 def test_equality_hierarchies_reach_the_elimination_optimum(seed, shape, scaled):
     """Random equality levels, bounds far away: each level's residual is the closed-form
