@@ -57,6 +57,7 @@ HOLD_TOL = 1e-11  # a held inequality row (unit norm) may move this far: active-
 # a feasible set that is a single point of many active rows, which exact holds can leave
 POLISH_BELOW = 1e-2  # a level whose smallest weight is below this is polished (see _polish)
 POLISH_ACTIVE = 1e-9
+PROX_SLACK = 1e-12  # (rows at unit norm) a level whose rows all have less slack is met: not iterated
 PROX_MU, PROX_ITERS = 1e-7, 8  # proximal-point weight (curvature at most 1) and iterations  # a row within this of its bound counts as active when polishing
 ZERO_ROW = 1e-12  # a task row of smaller norm is a zero row: it constrains and holds nothing
 RANK_TOL = 1e-9  # held rows (unit norm) in the free directions: singular values below this are zero
@@ -562,12 +563,16 @@ def _cascade(stack, lo, hi, C0, d0, u, solver, fallback, regularisation, warm, t
                 return HQPResult(u, (), f"failed: level 1: {exc}", spent, solved_by=("",) * (last + 1))
             status, truncated = f"truncated: level {p + 1}: {exc}", p + 1
             break
+        r = held.free
+        step = (lambda x: x[:r]) if held.N is None else (lambda x: held.N @ x[:r])
         if unregularised is not None:
-            x = _proximal(*unregularised, G, h, x, by)
+            # the regularisation can only have bought a slack: a level met exactly needs no more
+            y = A @ (held.u + step(x))
+            if np.abs(y - np.minimum(np.maximum(y, l_), h_)).max() > PROX_SLACK:
+                x = _proximal(*unregularised, G, h, x, by)
         spent += time.perf_counter() - t0
         refusals += [f"level {p + 1}: {err}" for err in errors]
-        r = held.free
-        cand = held.u + (x[:r] if held.N is None else held.N @ x[:r])
+        cand = held.u + step(x)
         cand = np.minimum(np.maximum(cand, lo), hi)
         w = stack.slack(cand)
         raised = stack.residuals(w)[:p] > best[:p] * (1.0 + PRIORITY_REL) + scale[:p]
