@@ -4,6 +4,7 @@ controllers, and the timing of each step."""
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -13,14 +14,17 @@ from sim.runner import observe, prepare, simulate
 
 
 def observations(*names: str):
-    """The observations each tick of the named scenarios, in order, and the last setup."""
+    """The observations each tick of the named scenarios, in order, and the last setup. Each
+    run's clock continues the previous one's (a controller refuses a time stamp that goes back)."""
     obs, setup = [], None
     for name in names:
         scn, base = load_scenario(CONFIGS / "scenarios" / f"{name}.yaml")
         setup = prepare(scn, base)
         r = simulate(setup).rows
-        obs += [observe(setup, t, np.array([x, y, th]), np.array([v, w]))
-                for t, x, y, th, v, w in zip(r["t"], r["x"], r["y"], r["theta"], r["v_op_raw"], r["omega_op_raw"])]
+        run = [observe(setup, t, np.array([x, y, th]), np.array([v, w]))
+               for t, x, y, th, v, w in zip(r["t"], r["x"], r["y"], r["theta"], r["v_op_raw"], r["omega_op_raw"])]
+        shift = obs[-1].t + scn.dt if obs else 0.0
+        obs += [replace(o, t=o.t + shift, joystick_t=o.joystick_t + shift) for o in run]
     return setup, obs
 
 

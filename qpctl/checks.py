@@ -7,7 +7,10 @@ for it. Python's ``min`` is no help either: ``min(nan, 1.0)`` is nan but ``min(1
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
+
+import numpy as np
 
 
 def positive(*values: float | Iterable[float]) -> bool:
@@ -26,3 +29,10 @@ def _flat(values):
             yield from v
         else:
             yield v
+
+
+def finite(*values) -> bool:
+    """Whether every value given (scalars or arrays; None skipped) is finite. (math.isfinite
+    for the scalars: numpy costs microseconds per call on them, and this runs every tick.)"""
+    return all(math.isfinite(v) if isinstance(v, float) else bool(np.isfinite(np.asarray(v, dtype=float)).all())
+               for v in values if v is not None)

@@ -36,7 +36,15 @@ def run(tree: Path, scenario: Path, mode: str, out: Path) -> dict[str, list[floa
         return None
     with open(out / "trajectory.csv") as f:
         rows = list(csv.DictReader(f))
-    return {k: [float(r[k]) if r[k] not in ("", "nan") else float("nan") for r in rows] for k in rows[0]}
+    return {k: _column([r[k] for r in rows]) for k in rows[0]}
+
+
+def _column(values: list[str]) -> list:
+    """Numbers, or the strings themselves for a column of text (the faults of each tick)."""
+    try:
+        return [float(v) if v not in ("", "nan") else float("nan") for v in values]
+    except ValueError:
+        return values
 
 
 def worst(a: dict[str, list[float]], b: dict[str, list[float]]) -> dict[str, float]:
@@ -46,6 +54,9 @@ def worst(a: dict[str, list[float]], b: dict[str, list[float]]) -> dict[str, flo
             continue
         if len(a[k]) != len(b[k]):
             diff[k] = float("inf")
+            continue
+        if any(isinstance(x, str) for x in a[k] + b[k]):  # text: equal or not at all
+            diff[k] = 0.0 if a[k] == b[k] else float("inf")
             continue
         d = [abs(x - y) for x, y in zip(a[k], b[k]) if not (x != x and y != y)]
         diff[k] = max(d, default=0.0)

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from qpctl.blend.analytic import doorway_blend, linear_blend, projection_blend
-from qpctl.blend.qp import qp_doorway, qp_guideline, qp_linear, qp_projection
+from qpctl.sharing import doorway_blend, linear_blend, projection_blend
+from qpctl.sharing import qp_doorway, qp_guideline, qp_linear, qp_projection
 from qpctl.controller import CorridorAssist
 from qpctl.features.corridor import CorridorFeatures, corridor_jacobian, desired_theta_m
 from qpctl.frames import Mount

@@ -31,7 +31,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, ValidationError, field_validator, model_validator
 
 from planners.social_costs import InteractionSpace, PersonalSpace
-from qpctl.blend.analytic import DoorwayAssistParams
+from qpctl.sharing import DoorwayAssistParams
 from qpctl.controller import DOORPOST_CLEARANCE, TASK_MODES, ControllerConfig, CorridorAssist, Interval
 from qpctl.corridor_limits import CorridorMargins
 from qpctl.fformation import BODY_RADIUS, STRIDE
@@ -47,6 +47,8 @@ from qpctl.laws import (
 )
 from qpctl.mpc import MPC_SOLVERS, MPCParams
 from qpctl.robot import Footprint, Limits, Unicycle
+
+from .geometry import footprint_world, polygon_point_distance, polygon_segment_distance
 
 PACKAGE = Path(__file__).resolve().parent  # "configs/..." paths resolve here when not elsewhere
 CONFIGS = PACKAGE / "configs"  # package data; a checkout's top-level configs/ links here
@@ -447,6 +449,32 @@ def load_robot(spec: RobotSpec, base: Path) -> tuple[Unicycle, dict[str, Mount],
         du_max=np.array([limits.dv, limits.domega]),
     )
     return Unicycle(limits=lim, footprint=Footprint(foot.length, foot.width, foot.axle_from_rear)), cams, models
+
+
+def check_start(scn: Scenario, footprint: Footprint, segments: np.ndarray) -> None:
+    """Refuse a start the chair could only leave through an obstacle: the reference point beyond
+    a wall line, or the footprint touching a wall segment (``segments``: the world's, x1, y1, x2,
+    y2) or a person's disc (radius ``BODY_RADIUS``, where a person or a walker is at t = 0).
+    Without this the simulator integrates the chair out through the wall and the run can still
+    report its goal reached."""
+    pose = np.asarray(scn.robot.start, dtype=float)
+    half = scn.world.corridor.width / 2
+    if abs(pose[1]) >= half:
+        raise ConfigError(f"scenario {scn.name}: robot.start: y = {pose[1]:g} m is not inside the corridor "
+                          f"(|y| < {half:g} m, world.corridor.width)")
+    poly = footprint_world(pose, footprint.corners())
+    for seg in segments:
+        if polygon_segment_distance(poly, seg[:2], seg[2:]) <= 0.0:
+            raise ConfigError(f"scenario {scn.name}: robot.start: the footprint overlaps the wall from "
+                              f"({seg[0]:g}, {seg[1]:g}) to ({seg[2]:g}, {seg[3]:g})")
+    people = [("world.people", i, p.pose[:2] if p.pose is not None else p.path[0])
+              for i, p in enumerate(scn.world.people)]
+    people += [(f"world.groups.{g}.members", i, m[:2])
+               for g, spec in enumerate(scn.world.groups) for i, m in enumerate(spec.members)]
+    for key, i, centre in people:
+        if polygon_point_distance(poly, np.asarray(centre, dtype=float)) <= BODY_RADIUS:
+            raise ConfigError(f"scenario {scn.name}: robot.start: the footprint overlaps the person {key}.{i} "
+                              f"at ({centre[0]:g}, {centre[1]:g}) (a {BODY_RADIUS:g} m disc)")
 
 
 _LASER = _default(GroupJoiningParams, "laser")  # the group sensor's default mount (qpctl.laws)

@@ -1,4 +1,4 @@
-"""The measures of a run (ARCHITECTURE.md "Scenario files and results")."""
+"""The measures of a run, and their aggregates over trials (docs/outputs.md describes each)."""
 
 from __future__ import annotations
 
@@ -20,15 +20,45 @@ def contact_events(clearance: np.ndarray) -> int:
 
 
 def user_exertion(model: str, params: dict, rows: dict[str, np.ndarray], dt: float) -> float:
-    """7.3.1's measure for a weak-right user: sum of |omega_intended - omega_th| dt over the ticks
-    where the intended omega is below omega_th (rad); for other users the summed gap between
-    the intended command and the command applied, ||v_int - u|| dt."""
+    """How much turning the user wants and does not get [rad], the same unit for every user.
+
+    A weak-right user (7.3.1): sum of (omega_th - omega_intended) dt over the ticks where the
+    intended omega is below omega_th, the turn they cannot signal. Any other user: sum of
+    |omega_intended - omega| dt, the gap between the turn rate intended and the one applied
+    (the speed gap is :func:`speed_gap`, in metres, kept apart so the two units never add)."""
     if model == "weak_right":
         th = params.get("omega_th", -0.1)
         w = rows["omega_int"]
         return float(np.sum(np.where(w < th, th - w, 0.0)) * dt)
-    gap = np.hypot(rows["v_int"] - rows["v"], rows["omega_int"] - rows["omega"])
-    return float(np.sum(gap) * dt)
+    return float(np.sum(np.abs(rows["omega_int"] - rows["omega"])) * dt)
+
+
+def speed_gap(rows: dict[str, np.ndarray], dt: float) -> float:
+    """Sum of |v_intended - v| dt [m]: the distance the user meant to drive and did not (or
+    drove unasked)."""
+    return float(np.sum(np.abs(rows["v_int"] - rows["v"])) * dt)
+
+
+def aggregate(trials: list[dict]) -> dict:
+    """The metrics of several trials of one mode, each aggregate named by how it is made:
+    ``_total`` sums over the trials, ``_min`` / ``_max`` / ``_mean`` take that over them,
+    ``_trials`` counts the trials where it holds."""
+    def values(key: str) -> list:
+        return [m[key] for m in trials if m.get(key) is not None]
+
+    reached = values("time_to_goal")
+    return {
+        "trials": len(trials),
+        "collisions_total": int(sum(values("collisions"))),
+        "trials_with_collision": sum(1 for m in trials if m["collisions"] > 0),
+        "min_clearance_min": float(min(values("min_clearance"))),
+        "min_clearance_mean": float(np.mean(values("min_clearance"))),
+        "reached_goal_trials": sum(1 for m in trials if m["reached_goal"]),
+        "time_to_goal_mean": float(np.mean(reached)) if reached else None,
+        "user_exertion_mean": float(np.mean(values("user_exertion"))),
+        "clamped_ticks_total": int(sum(values("clamped_ticks"))),
+        "bound_violations_total": int(sum(values("bound_violations"))),
+    }
 
 
 def summarise(setup: "Setup", rows: dict[str, np.ndarray], goal: np.ndarray, door_passed: bool = False) -> dict:
@@ -48,6 +78,7 @@ def summarise(setup: "Setup", rows: dict[str, np.ndarray], goal: np.ndarray, doo
         "collisions": contact_events(rows["clearance"]),
         "social_encroachments": 0,
         "user_exertion": exertion,
+        "speed_gap": speed_gap(rows, dt),
         "reached_goal": bool(reached.size or passed),
         "time_to_goal": float(t[reached[0]]) if reached.size else (float(t[-1]) if passed else None),
         "min_clearance": float(np.min(rows["clearance"])),

@@ -1,5 +1,10 @@
-"""Figures and result files of a run: like the thesis's figures, the trajectory, the features
-with their activations, the assistance and v, omega against the user's."""
+"""Figures and result files of a run (docs/outputs.md describes the files): like the thesis's
+figures, the map with the trajectory (and the people, O-spaces and meeting point of a group run),
+then on one time axis the task's features, the activations and assistance, the clearances, and
+v and omega sent against the user's command.
+
+Colours name quantities, the same in every panel: the command sent is blue and solid, the user's
+command orange and dashed (colour and line style both tell them apart)."""
 
 from __future__ import annotations
 
@@ -7,11 +12,15 @@ import csv
 import json
 import os
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from qpctl.fformation import BODY_RADIUS
+
 from .geometry import footprint_world
+from .humans import Crowd, target_meeting
 from .runner import COLUMNS, GROUP_COLUMNS, Run
 
 
@@ -56,75 +65,219 @@ def _fmt(v) -> str:
     return "" if not np.isfinite(v) else f"{v:.6g}"
 
 
+SENT, USER = "tab:blue", "tab:orange"  # the command sent, the user's command
+WALL, PERSON, OSPACE, MEETING, GOAL = "k", "tab:purple", "tab:green", "tab:red", "tab:red"
+TIME_PANEL = 1.6  # in, the height of each time panel
+WALL_NEAR = 3.0  # m: a group run's figure shows the wall clearance when it comes this close
+FIG_WIDTH = 9.0  # in
+
+
+@dataclass(frozen=True)
+class People:
+    """Where the people of a group run were at each tick, replayed from the scenario with the
+    chair's recorded poses (walkers stop for the chair, so they need its path)."""
+
+    tracks: np.ndarray  # (ticks, people, 3): x, y, theta
+    o_spaces: list[tuple[np.ndarray, float]]  # each group's O-space at the start: centre, radius
+    o_spaces_end: list[tuple[np.ndarray, float]]  # and at the end
+    meeting: np.ndarray  # (3,) the first group's meeting pose at the end of the run
+
+
+def replay_people(run: Run) -> People | None:
+    """The people of ``run`` (None for a run without people), stepped as the runner steps them."""
+    setup, r = run.setup, run.rows
+    if setup.laser is None:
+        return None
+    scn = setup.scenario
+    crowd = Crowd.from_spec([p.model_dump() for p in scn.world.people], [g.model_dump() for g in scn.world.groups])
+    corners = setup.robot.footprint.corners()
+    poses = np.column_stack([r["x"], r["y"], r["theta"]])
+    tracks, start = [], [(g.formation().o_center.copy(), g.formation().o_radius) for g in crowd.groups]
+    for i in range(len(poses)):
+        tracks.append(crowd.poses().copy())
+        if i + 1 < len(poses):  # the runner steps the people with the pose after the tick
+            crowd.step(scn.dt, footprint_world(poses[i + 1], corners))
+    end = [(g.formation().o_center.copy(), g.formation().o_radius) for g in crowd.groups]
+    meeting = target_meeting(crowd, poses[-1], setup.laser[0], setup.robot.footprint).pose
+    return People(np.asarray(tracks), start, end, np.asarray(meeting, dtype=float))
+
+
+def _goal(run: Run) -> np.ndarray | None:
+    """The goal drawn on a navigation run's map (the runner's default when the scenario has none)."""
+    scn = run.setup.scenario
+    if scn.task != "navigation":
+        return None
+    return np.array(scn.user.goal if scn.user.goal is not None else (run.setup.world.length - 2.0, 0.0))
+
+
+def _extent(run: Run, paths: dict[str, Run], people: People | None) -> tuple[np.ndarray, np.ndarray]:
+    """The map's corners (x, y): every path, person, O-space, meeting point and goal, 1 m
+    around, and both walls of a corridor."""
+    pts = [np.column_stack([p.rows["x"], p.rows["y"]]) for p in paths.values()]
+    if people is not None:
+        pts += [people.tracks[:, :, :2].reshape(-1, 2), people.meeting[None, :2]]
+        pts += [c[None, :] + rad * np.array([[1, 1], [-1, -1]]) for c, rad in people.o_spaces + people.o_spaces_end]
+    goal = _goal(run)
+    if goal is not None:
+        pts.append(goal[None, :])
+    pts = np.vstack(pts)
+    lo, hi = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0
+    if people is None:
+        half = run.setup.world.width / 2
+        lo[1], hi[1] = min(lo[1], -half - 0.3), max(hi[1], half + 0.3)
+    return lo, hi
+
+
+def _map_height(lo: np.ndarray, hi: np.ndarray) -> float:
+    """The map panel's height [in] at equal aspect in the figure's width (less the legend's),
+    clipped: a corridor is long and narrow, a hall may be tall."""
+    dx, dy = hi - lo
+    return float(np.clip(0.7 * FIG_WIDTH * dy / dx, 0.6, 6.0)) + 0.7
+
+
+def _draw_map(a, run: Run, paths: dict[str, Run], people: People | None, lo: np.ndarray, hi: np.ndarray) -> None:
+    """Walls, doorposts, people, O-spaces, meeting point or goal, and each run's path, at equal
+    aspect over ``lo``..``hi``."""
+    from matplotlib.patches import Circle
+    from matplotlib.ticker import MaxNLocator
+
+    setup = run.setup
+    for s in setup.world.segments:
+        a.plot([s[0], s[2]], [s[1], s[3]], color=WALL, lw=2)
+    a.plot([], [], color=WALL, lw=2, label="walls")
+    posts = setup.world.doorposts()
+    if len(posts):
+        a.plot(posts[:, 0], posts[:, 1], "s", color=WALL, ms=5, label="doorposts")
+    colours = [SENT] if len(paths) == 1 else [f"C{i}" for i in range(len(paths))]
+    for (name, p), c in zip(paths.items(), colours):
+        r = p.rows
+        a.plot(r["x"], r["y"], color=c, lw=1.3, label=name)
+        if len(paths) > 1:  # several runs' footprints would hide each other's paths
+            continue
+        step = max(1, len(r["t"]) // 12)
+        for i in range(0, len(r["t"]), step):
+            poly = footprint_world(np.array([r["x"][i], r["y"][i], r["theta"][i]]), setup.robot.footprint.corners())
+            a.fill(poly[:, 0], poly[:, 1], fc="none", ec=c, lw=0.5, alpha=0.5)
+    if people is not None:
+        for k in range(people.tracks.shape[1]):
+            tr = people.tracks[:, k]
+            if np.ptp(tr[:, 0]) + np.ptp(tr[:, 1]) > 1e-6:
+                a.plot(tr[:, 0], tr[:, 1], ":", color=PERSON, lw=1)
+            for pose, alpha in ((tr[0], 0.35), (tr[-1], 0.9)):
+                a.add_patch(Circle(pose[:2], BODY_RADIUS, fc=PERSON, ec="none", alpha=alpha))
+                a.arrow(pose[0], pose[1], 0.4 * np.cos(pose[2]), 0.4 * np.sin(pose[2]), color=PERSON, width=0.02)
+        a.plot([], [], "o", color=PERSON, label="people (faint: at the start)")
+        for (c0, r0), (c1, r1) in zip(people.o_spaces, people.o_spaces_end):
+            a.add_patch(Circle(c1, r1, fc="none", ec=OSPACE, lw=1.2))
+            if np.hypot(*(c1 - c0)) > 1e-6:  # a moving group: its O-space at the start, dashed
+                a.add_patch(Circle(c0, r0, fc="none", ec=OSPACE, lw=0.8, ls="--"))
+        a.plot([], [], color=OSPACE, label="O-space")
+        m = people.meeting
+        a.plot(m[0], m[1], "*", color=MEETING, ms=12, label="meeting point (at the end)")
+        a.arrow(m[0], m[1], 0.5 * np.cos(m[2]), 0.5 * np.sin(m[2]), color=MEETING, width=0.02)
+    goal = _goal(run)
+    if goal is not None:
+        a.plot(*goal, "x", color=GOAL, ms=10, mew=2, label="goal")
+    a.set_xlim(lo[0], hi[0])
+    a.set_ylim(lo[1], hi[1])
+    a.set_aspect("equal", adjustable="box")
+    a.xaxis.set_major_locator(MaxNLocator(nbins=12, steps=[1, 2, 5, 10]))
+    if people is None:  # a corridor's map is too flat for more than its walls and centre line
+        half = setup.world.width / 2
+        a.set_yticks([-half, 0.0, half])
+    else:
+        a.yaxis.set_major_locator(MaxNLocator(nbins=8, steps=[1, 2, 5, 10]))
+    a.tick_params(labelsize=8)
+    a.set_xlabel("x [m]", fontsize=8)
+    a.set_ylabel("y [m]", fontsize=8)
+    _legend(a)
+
+
+def _legend(a) -> None:
+    """A legend outside the axes, on the right, where it hides no curve."""
+    a.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=7, frameon=False)
+
+
+def _panels(run: Run) -> list[tuple[str, list[tuple[str, str, dict]]]]:
+    """The time panels of a run's figure: (y label with unit, [(column, legend label, style)])."""
+    task, r = run.setup.scenario.task, run.rows
+    act = "activation, assistance [0-1]"
+    user = dict(color=USER, ls="--", lw=1.2)
+    sent = dict(color=SENT, ls="-", lw=1.4)
+    panels: list = []
+    if task == "doorway_passing":
+        panels += [("phi_d [rad]", [("phi_d", "phi_d, doorpost bearing", dict(color="C2")),
+                                    ("phi_star", "phi_d*, its target", dict(color="C3", ls="--"))]),
+                   ("r [m]", [("r", "r measured", dict(color="C2")), ("r_true", "r true", dict(color="C3", ls="--"))]),
+                   (act, [("alpha_v", "alpha_v", dict(color="C0")), ("alpha_omega", "alpha_omega", dict(color="C1")),
+                          ("alpha_I", "alpha_I", dict(color="C4", ls=":")), ("alpha_L", "alpha_L", dict(color="C5", ls=":"))]),
+                   ("clearance [m]", [("clearance", "footprint to walls and posts", dict(color="k")),
+                                      ("door_clearance", "footprint to the door's posts", dict(color="C7", ls="--"))])]
+    elif task == "group_joining":
+        near_wall = float(np.min(r["clearance"])) < WALL_NEAR  # else the walls' curve flattens the others
+        panels += [("distance [m]", [("meeting_error", "to the meeting point", dict(color="C3")),
+                                     ("people_distance", "footprint to the nearest person", dict(color="C4")),
+                                     ("o_space_clearance", "footprint to the O-space", dict(color="C2"))]
+                    + ([("clearance", "footprint to the walls", dict(color="k", lw=0.8))] if near_wall else [])),
+                   ("facing error [rad]", [("facing_error", "facing error", dict(color="C5"))])]
+    else:
+        panels += [("x_f [normalised image coord.]", [("x_f", "x_f", dict(color="C2"))]),
+                   ("theta_m [rad]", [("theta_m", "theta_m", dict(color="C3"))]),
+                   (act, [("alpha_v", "alpha_v", dict(color="C0")), ("alpha_omega", "alpha_omega", dict(color="C1")),
+                          ("h_xf", "h(x_f), activation", dict(color="C2", ls=":")),
+                          ("h_theta_m", "h(theta_m), activation", dict(color="C3", ls=":"))]),
+                   ("clearance [m]", [("clearance", "footprint to the walls", dict(color="k"))])]
+    panels += [("v [m/s]", [("v_op_raw", "user's command", user), ("v", "command sent", sent)]),
+               ("omega [rad/s]", [("omega_op_raw", "user's command", user), ("omega", "command sent", sent)])]
+    return [(lab, [c for c in cols if c[0] in r]) for lab, cols in panels]
+
+
 def plot(run: Run, out: Path) -> Path:
+    """OUT/figure.png: the map, then the time panels of :func:`_panels` on one time axis."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     r, setup = run.rows, run.setup
-    fig, ax = plt.subplots(4, 1, figsize=(9, 12), gridspec_kw={"height_ratios": [1.4, 1, 1, 1.2]})
-    a = ax[0]
-    for s in setup.world.segments:
-        a.plot([s[0], s[2]], [s[1], s[3]], "k-", lw=2)
-    posts = setup.world.doorposts()
-    if len(posts):
-        a.plot(posts[:, 0], posts[:, 1], "ks", ms=5)
-    a.plot(r["x"], r["y"], "b-", lw=1.2, label="reference point")
-    step = max(1, len(r["t"]) // 12)
-    for i in range(0, len(r["t"]), step):
-        poly = footprint_world(np.array([r["x"][i], r["y"][i], r["theta"][i]]), setup.robot.footprint.corners())
-        a.fill(poly[:, 0], poly[:, 1], fc="none", ec="0.6", lw=0.6)
-    a.set_aspect("equal")
-    x0, x1 = np.min(r["x"]) - 1.0, np.max(r["x"]) + 1.5
-    a.set_xlim(x0, x1)
-    a.set_ylim(-setup.world.width / 2 - 0.8, setup.world.width / 2 + 0.3)
-    a.set_title(f"{run.result['scenario']}  (task {run.result['task']}, mode {run.result['mode']}, "
-                f"user {run.result['user']})")
-    a.legend(loc="upper right", fontsize=8)
-    t = r["t"]
-    a = ax[1]
-    if setup.scenario.task == "doorway_passing":
-        a.plot(t, r["phi_d"], label="phi_d")
-        a.plot(t, r["phi_star"], "--", label="phi_d*")
-        a.plot(t, r["r"], label="r [m]")
-        a.set_ylabel("doorpost")
-    else:
-        a.plot(t, r["x_f"], label="x_f")
-        a.plot(t, r["theta_m"], label="theta_m [rad]")
-        a.plot(t, r["h_xf"], ":", label="h_xf")
-        a.plot(t, r["h_theta_m"], ":", label="h_theta_m")
-        a.set_ylabel("features, activations")
-    a.legend(fontsize=8, ncol=4)
-    a = ax[2]
-    a.plot(t, r["alpha_v"], label="alpha_v")
-    a.plot(t, r["alpha_omega"], label="alpha_omega")
-    if setup.scenario.task == "doorway_passing":
-        a.plot(t, r["alpha_I"], ":", label="alpha_I")
-        a.plot(t, r["alpha_L"], ":", label="alpha_L")
-    a.plot(t, r["clearance"], "k--", lw=0.8, label="clearance [m]")
-    a.set_ylabel("assistance")
-    a.legend(fontsize=8, ncol=5)
-    a = ax[3]
-    a.plot(t, r["v"], "b-", label="v")
-    a.plot(t, r["v_op"], "b:", label="v_op")
-    a.plot(t, r["omega"], "r-", label="omega")
-    a.plot(t, r["omega_op"], "r:", label="omega_op")
-    a.set_xlabel("t [s]")
-    a.set_ylabel("command")
-    a.legend(fontsize=8, ncol=4)
-    fig.tight_layout()
+    panels = _panels(run)
+    paths, people = {"path of the reference point": run}, replay_people(run)
+    lo, hi = _extent(run, paths, people)
+    heights = [_map_height(lo, hi)] + [TIME_PANEL] * len(panels)
+    fig = plt.figure(figsize=(FIG_WIDTH, sum(heights) + 0.6), layout="constrained")
+    grid = fig.add_gridspec(len(heights), 1, height_ratios=heights)
+    _draw_map(fig.add_subplot(grid[0]), run, paths, people, lo, hi)
+    fig.suptitle(f"{run.result['scenario']}  (task {run.result['task']}, mode {run.result['mode']}, "
+                 f"user {run.result['user']})", fontsize=10)
+    t, first = r["t"], None
+    for k, (label, cols) in enumerate(panels):
+        a = fig.add_subplot(grid[k + 1], sharex=first)
+        first = first or a
+        for col, name, style in cols:
+            a.plot(t, r[col], label=name, **{"lw": 1.1, **style})
+        if label == "clearance [m]" and setup.scenario.task == "navigation":
+            c = setup.controller
+            for d, name in ((c.danger_min, "d_A min"), (c.danger_max, "d_A max")):
+                a.axhline(d, color="0.5", lw=0.8, ls="-.")
+                a.annotate(name, (t[-1], d), fontsize=7, ha="right", va="bottom", color="0.4")
+        a.set_ylabel(label, fontsize=8)
+        a.set_xlabel("t [s]", fontsize=8)
+        a.set_xlim(0.0, float(t[-1]) if t[-1] > 0 else 1.0)
+        a.grid(alpha=0.3)
+        _legend(a)
     path = out / "figure.png"
     out.mkdir(parents=True, exist_ok=True)
+    fig.align_ylabels()
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
 
 
 def plot_comparison(runs: dict[str, Run], out: Path) -> Path:
-    """One scenario across modes: trajectories, assistance, v and omega against the user's, and
-    the acceleration each mode asks for before the rate clamp against the bound (where an
-    analytic blend needs clamping and a QP, which has the bound inside, does not)."""
+    """One scenario across modes (one colour per mode in every panel, the user's command black
+    and dotted): paths, assistance, v and omega, and the turn-rate change each mode asks for
+    before the rate clamp against the bound (where an analytic blend needs clamping and a QP,
+    which has the bound inside, does not)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -133,31 +286,36 @@ def plot_comparison(runs: dict[str, Run], out: Path) -> Path:
     first = next(iter(runs.values()))
     setup, dt = first.setup, first.setup.scenario.dt
     du = setup.robot.limits.du_max
-    fig, ax = plt.subplots(5, 1, figsize=(9, 15), gridspec_kw={"height_ratios": [1.3, 1, 1, 1, 1.2]})
-    for s in setup.world.segments:
-        ax[0].plot([s[0], s[2]], [s[1], s[3]], "k-", lw=2)
-    for name, run in runs.items():
-        r = run.rows
-        ax[0].plot(r["x"], r["y"], lw=1.2, label=name)
-        ax[1].plot(r["t"], r["alpha_omega"], lw=1, label=f"{name} alpha_omega")
-        ax[2].plot(r["t"], r["v"], lw=1, label=f"{name} v")
-        ax[3].plot(r["t"], r["omega"], lw=1, label=f"{name} omega")
-        acc = np.abs(np.diff(r["omega_blend"], prepend=r["omega_blend"][0])) / dt
-        ax[4].plot(r["t"], acc, lw=1, label=f"{name} |d omega_blend/dt|")
-    ax[2].plot(first.rows["t"], first.rows["v_op_raw"], "k:", lw=1, label="user v")
-    ax[3].plot(first.rows["t"], first.rows["omega_op_raw"], "k:", lw=1, label="user omega")
-    ax[4].axhline(du[1], color="r", ls="--", lw=1, label="rate bound")
-    # a corridor is tens of metres long and under 3 m wide: equal axes would flatten the paths
-    ax[0].set_ylim(-setup.world.width / 2 - 0.1, setup.world.width / 2 + 0.1)
-    ax[0].set_xlabel("x [m]")
-    ax[0].set_title(f"{first.result['scenario']}: modes compared (user {first.result['user']})")
-    for a, lab in zip(ax, ["y [m]", "alpha_omega", "v [m/s]", "omega [rad/s]", "rad/s^2"]):
-        a.set_ylabel(lab)
-        a.legend(fontsize=7, ncol=3)
-    ax[4].set_xlabel("t [s]")
-    fig.tight_layout()
+    labels = ["alpha_omega, assistance [0-1]", "v [m/s]", "omega [rad/s]", "|d omega_blend / dt| [rad/s^2]"]
+    people = replay_people(first)
+    lo, hi = _extent(first, runs, people)
+    heights = [_map_height(lo, hi)] + [TIME_PANEL] * len(labels)
+    fig = plt.figure(figsize=(FIG_WIDTH, sum(heights) + 0.6), layout="constrained")
+    grid = fig.add_gridspec(len(heights), 1, height_ratios=heights)
+    _draw_map(fig.add_subplot(grid[0]), first, runs, people, lo, hi)
+    ax = [fig.add_subplot(grid[1])]
+    ax += [fig.add_subplot(grid[k], sharex=ax[0]) for k in range(2, len(heights))]
+    for i, (name, run) in enumerate(runs.items()):
+        r, c = run.rows, f"C{i}"
+        ax[0].plot(r["t"], r["alpha_omega"], color=c, lw=1, label=name)
+        ax[1].plot(r["t"], r["v"], color=c, lw=1, label=name)
+        ax[2].plot(r["t"], r["omega"], color=c, lw=1, label=name)
+        ax[3].plot(r["t"], np.abs(np.diff(r["omega_blend"], prepend=r["omega_blend"][0])) / dt, color=c, lw=1, label=name)
+    ax[1].plot(first.rows["t"], first.rows["v_op_raw"], "k:", lw=1.2, label="user's command")
+    ax[2].plot(first.rows["t"], first.rows["omega_op_raw"], "k:", lw=1.2, label="user's command")
+    ax[3].axhline(du[1], color="r", ls="--", lw=1, label="rate bound")
+    fig.suptitle(f"{first.result['scenario']}: modes compared (user {first.result['user']}, seed "
+                 f"{first.result['seed']})", fontsize=10)
+    t_end = max(float(run.rows["t"][-1]) for run in runs.values())
+    for a, lab in zip(ax, labels):
+        a.set_ylabel(lab, fontsize=8)
+        a.set_xlabel("t [s]", fontsize=8)
+        a.set_xlim(0.0, t_end or 1.0)
+        a.grid(alpha=0.3)
+        _legend(a)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "comparison.png"
+    fig.align_ylabels()
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path

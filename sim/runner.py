@@ -22,7 +22,7 @@ from qpctl.haptics import SpringJoystick
 from qpctl.robot import Unicycle
 
 from . import sensors
-from .config import (ConfigError, Scenario, load_controller, load_laser, load_robot, load_scenario, load_social,
+from .config import (ConfigError, Scenario, check_start, load_controller, load_laser, load_robot, load_scenario, load_social,
                      validate)
 from .humans import GroupScene
 from .geometry import footprint_world, polygon_point_distance, polygon_segment_distance
@@ -65,11 +65,16 @@ class Run:
 
 
 def prepare(scn: Scenario, base: Path, mode: str | None = None, seed: int | None = None) -> Setup:
+    """Everything a run needs, every value checked: a bad one raises :class:`ConfigError`
+    before the first tick."""
     if mode is not None or seed is not None:
         over = {**({"mode": mode} if mode else {}), **({"seed": seed} if seed is not None else {})}
         scn = validate(Scenario, {**scn.model_dump(), **over}, f"scenario {scn.name} with --mode/--seed")
+    if scn.seed < 0:  # numpy's generators take non-negative seeds only
+        raise ConfigError(f"scenario {scn.name}: seed: must be a non-negative integer, got {scn.seed}")
     world = World.from_spec(scn.world)
     robot, cams, models = load_robot(scn.robot, base)
+    check_start(scn, robot.footprint, world.segments)
     door = world.first_door_ahead(scn.robot.start[0]) if scn.task == "doorway_passing" else None
     ctrl = load_controller(scn, base, robot, models)
     if door is not None:

@@ -1,4 +1,4 @@
-"""Tests for qpctl.blend.analytic: the thesis's analytic blends.
+"""Tests for the analytic blends of qpctl.sharing: the thesis's analytic blends.
 
 * (7.7) linear sharing u = (I - A) v_op + A v_r, with A from the distance to danger (7.8)-(7.9),
   the uniform variant (alpha_v = alpha_omega) and the confidence-scaled P_g A of 7.2.3;
@@ -17,7 +17,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from qpctl.blend.analytic import (
+from qpctl.sharing import (
     DoorwayAssistParams,
     danger_assistance,
     doorway_alpha,

@@ -8,8 +8,8 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from qpctl.blend.analytic import doorway_blend, linear_blend, projection_blend
-from qpctl.blend.qp import qp_doorway, qp_interval, qp_linear, qp_projection
+from qpctl.sharing import doorway_blend, linear_blend, projection_blend
+from qpctl.sharing import qp_doorway, qp_interval, qp_linear, qp_projection
 from qpctl.controller import CorridorAssist
 from qpctl.features.corridor import CorridorFeatures, corridor_jacobian, desired_theta_m
 from qpctl.frames import Mount

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from perception.camera import PinholeCamera
-from qpctl.blend.analytic import DoorwayAssistParams
+from qpctl.sharing import DoorwayAssistParams
 from qpctl.checks import non_negative, positive
 from qpctl.controller import ControllerConfig, CorridorAssist, Interval
 from qpctl.haptics import ForceParams

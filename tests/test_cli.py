@@ -4,9 +4,8 @@ sim/cli.py has no ``if __name__ == "__main__"`` block, so ``python -m sim.cli`` 
 app; the console script itself is not used either (CI installs another virtualenv). CliRunner
 runs the same ``app`` object the ``asc`` entry point names.
 
-The contract is ARCHITECTURE.md "Scenario files and results" (files and keys written by
-``asc run``) and "Conventions" (errors a user can cause end in one clear line and exit status 2,
-never a traceback).
+The contract is docs/outputs.md (files and keys written by ``asc run``) and the rule that
+errors a user can cause end in one clear line and exit status 2, never a traceback.
 """
 
 from __future__ import annotations
@@ -280,3 +279,176 @@ def test_bench_bad_input(bench_dir, monkeypatch, tmp_path, where):
         assert_user_error(invoke("bench"), tmp_path, "source checkout")
     else:
         assert_user_error(invoke("bench", "helper"), tmp_path, "'helper'", "bad, chatty, nan, ok")
+
+
+# -- files that are not scenarios, options out of range, impossible starts ------------------------
+@pytest.mark.parametrize("content", [bytes(range(256)) * 4, PNG + b"\x00\x00\x00\rIHDR" + bytes(200)],
+                         ids=["binary", "png"])
+def test_a_scenario_that_is_not_yaml_text(tmp_path, content):
+    path = tmp_path / "scenario.yaml"
+    path.write_bytes(content)
+    out = tmp_path / "out"
+    assert_user_error(invoke("run", path, "--out", out), out, "not YAML text")
+
+
+def test_a_scenario_that_is_a_folder(tmp_path):
+    out = tmp_path / "out"
+    assert_user_error(invoke("run", tmp_path, "--out", out), out, "folder")
+
+
+@pytest.mark.parametrize("args, word", [(("--seed", "-1"), "--seed"), (("--seed", "abc"), "--seed"),
+                                        (("--no-such-option",), "no-such-option")])
+def test_bad_options_are_one_line(tmp_path, args, word):
+    path = write_scenario(tmp_path, scenario_data())
+    out = tmp_path / "out"
+    assert_user_error(invoke("run", path, *args, "--out", out), out, word)
+
+
+def test_a_negative_seed_in_the_file(tmp_path):
+    path = write_scenario(tmp_path, scenario_data(seed=-1))
+    out = tmp_path / "out"
+    assert_user_error(invoke("run", path, "--out", out), out, "seed")
+
+
+def test_compare_bad_trials_is_one_line(tmp_path):
+    out = tmp_path / "out"
+    assert_user_error(invoke("compare", write_scenario(tmp_path, scenario_data()), "--trials", "0", "--out", out),
+                      out, "--trials")
+
+
+def group_data(start, **world) -> dict:
+    return scenario_data(task="group_joining", mode="autonomous",
+                         world={"corridor": {"width": 30.0, "length": 40.0},
+                                "groups": [{"members": [[19.5, 0.0, 1.5708], [20.5, 0.0, 1.5708]]}], **world},
+                         robot={"config": str(REPO / "configs/robots/wheelchair.yaml"), "start": start})
+
+
+@pytest.mark.parametrize("data, words", [
+    (scenario_data(robot={"config": str(REPO / "configs/robots/wheelchair.yaml"), "start": [1.0, 1.2, 0.0]}),
+     ("robot.start", "not inside the corridor")),  # the reference point inside the wall
+    (scenario_data(robot={"config": str(REPO / "configs/robots/wheelchair.yaml"), "start": [1.0, 0.7, 0.0]}),
+     ("robot.start", "overlaps the wall")),  # the footprint's side through the wall
+    (scenario_data(robot={"config": str(REPO / "configs/robots/wheelchair.yaml"), "start": [2.0, 0.0, 1.5708]},
+                   world={"walls": [[1.0, 0.5, 3.0, 0.5]]}),
+     ("robot.start", "overlaps the wall")),  # an extra wall segment across the footprint
+    (group_data([20.0, 0.5, 0.0]), ("robot.start", "world.groups.0.members.0")),
+    (group_data([15.0, 3.0, 0.0], people=[{"pose": [15.3, 3.0, 0.0]}]), ("robot.start", "world.people.0")),
+    (group_data([15.0, 3.0, 0.0], people=[{"path": [[14.8, 3.2], [10.0, 3.2]]}]), ("robot.start", "world.people.0")),
+], ids=["point_in_wall", "footprint_in_wall", "footprint_across_extra_wall", "group_member", "person", "walker"])
+def test_an_impossible_start_is_refused_at_load(tmp_path, data, words):
+    out = tmp_path / "out"
+    assert_user_error(invoke("run", write_scenario(tmp_path, data), "--out", out), out, *words)
+
+
+def test_every_builtin_scenario_starts_clear():
+    from sim.config import builtin_scenarios, load_scenario
+    from sim.runner import prepare
+
+    for name in builtin_scenarios():
+        prepare(*load_scenario(name))  # raises ConfigError on a bad start
+
+
+# -- what the command line tells about itself -----------------------------------------------------
+def test_version():
+    from importlib.metadata import version
+
+    res = invoke("--version")
+    assert res.exit_code == 0 and res.stdout.strip().endswith(version("assistive-shared-control"))
+
+
+def test_list_names_every_task_mode_and_scenario():
+    from qpctl.controller import TASK_MODES
+    from sim.config import builtin_scenarios
+
+    res = invoke("list")
+    assert res.exit_code == 0, res.output
+    for task, modes in TASK_MODES.items():
+        assert f"  {task}: {', '.join(modes)}" in res.stdout
+    for name in builtin_scenarios():
+        assert re.search(rf"^  {name} +\w+, \w+$", res.stdout, re.MULTILINE), name
+
+
+def test_list_reads_the_modes_from_the_controller(monkeypatch):
+    import qpctl.controller
+
+    monkeypatch.setattr(qpctl.controller, "TASK_MODES", {"corridor_following": {"none": object(), "new_mode": object()}})
+    assert "corridor_following: none, new_mode" in invoke("list").stdout
+    monkeypatch.delattr(qpctl.controller, "TASK_MODES")
+    res = invoke("list")
+    assert res.exit_code == 0 and "lists no modes" in res.stdout
+
+
+def test_mode_help_lists_the_modes():
+    from qpctl.controller import TASK_MODES
+
+    text = " ".join(invoke("run", "--help").stdout.replace("│", " ").split())
+    for modes in TASK_MODES.values():
+        for m in modes:
+            assert m in text, m
+
+
+def test_a_builtin_scenario_runs_by_name(tmp_path):
+    res = invoke("run", "corridor_3_2_4_case1", "--out", tmp_path, "--no-figure")
+    assert res.exit_code == 0, res.output
+    assert _strict_json((tmp_path / "result.json").read_text())["scenario"] == "corridor_3_2_4_case1"
+
+
+# -- asc perceive: image sizes, read from the header before decoding ------------------------------
+def png_header(width: int, height: int) -> bytes:
+    """A PNG whose header says ``width`` x ``height`` and whose pixels are missing: decoding it
+    would fail, so a refusal that names the size was made from the header alone."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+
+    return (PNG + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(b"\x00")) + chunk(b"IEND", b""))
+
+
+def camera_file(tmp_path: Path, width: int, height: int) -> Path:
+    path = tmp_path / f"camera_{width}x{height}.yaml"
+    path.write_text(yaml.safe_dump({"width": width, "height": height, "fx": width * 0.7, "fy": width * 0.7,
+                                    "cx": width / 2, "cy": height / 2, "h": 0.8}))
+    return path
+
+
+@pytest.mark.parametrize("size, words", [((8000, 8000), ("8000 x 8000", "4096 x 4096")),
+                                         ((40000, 40000), ("decompression bomb",))])
+def test_perceive_refuses_a_huge_image_from_its_header(tmp_path, size, words):
+    import time
+
+    image = tmp_path / "huge.png"
+    image.write_bytes(png_header(*size))
+    t0 = time.perf_counter()
+    res = invoke("perceive", image, "--camera", camera_file(tmp_path, *size))
+    assert time.perf_counter() - t0 < 2.0
+    assert_user_error(res, tmp_path, "huge.png", *words)
+
+
+def test_perceive_refuses_an_image_far_smaller_than_the_camera(tmp_path):
+    import cv2
+    import numpy as np
+
+    image = tmp_path / "tiny.png"
+    cv2.imwrite(str(image), np.zeros((1, 1, 3), np.uint8))
+    res = invoke("perceive", image, "--camera", camera_file(tmp_path, 640, 480))
+    assert_user_error(res, tmp_path, "tiny.png", "1 x 1", "far smaller", "640 x 480")
+
+
+def test_perceive_takes_a_half_size_image(tmp_path):
+    import cv2
+    import numpy as np
+
+    image = tmp_path / "half.png"
+    cv2.imwrite(str(image), np.full((240, 320, 3), 128, np.uint8))
+    res = invoke("perceive", image, "--camera", camera_file(tmp_path, 640, 480), "--json")
+    assert res.exit_code == 0, res.output
+    assert _strict_json(res.stdout.strip())["valid"] is False  # a blank image has no corridor
+
+
+def test_perceive_camera_file_that_is_binary(tmp_path):
+    cam = tmp_path / "camera.yaml"
+    cam.write_bytes(bytes(range(256)))
+    assert_user_error(invoke("perceive", tmp_path / "x.png", "--camera", cam), tmp_path, "camera.yaml", "not YAML text")

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from planners.social_costs import InteractionSpace, PersonalSpace
-from qpctl.blend.analytic import DoorwayAssistParams
+from qpctl.sharing import DoorwayAssistParams
 from qpctl.controller import DOORPOST_CLEARANCE, ControllerConfig, CorridorAssist, Interval
 from qpctl.corridor_limits import CorridorMargins, hard_margins, theta_m_limits
 from qpctl.frames import Mount

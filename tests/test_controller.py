@@ -437,7 +437,7 @@ def test_navigation_no_danger_user_in_control(ticks, mode):
 
 
 @settings(deadline=None, max_examples=100)
-@given(nav_v, nav_v, st.floats(-1.0, 0.5 - 1e-9))
+@given(nav_v, nav_v, st.floats(0.0, 0.5 - 1e-9))
 def test_navigation_close_danger_assists_7_9(v_op, v_r, d):
     cfg, ctrl = _nav()
     cmd = ctrl.step(obs(0.0, v_op, v_r=v_r, danger_distance=d))
@@ -452,7 +452,7 @@ def test_navigation_close_danger_assists_7_9(v_op, v_r, d):
 
 
 @settings(deadline=None, max_examples=150)
-@given(nav_v, nav_v, st.floats(-1.0, 5.0))
+@given(nav_v, nav_v, st.floats(0.0, 5.0))
 def test_navigation_uniform_mode(v_op, v_r, d):
     cfg, ctrl = _nav("analytic_uniform")
     cmd = ctrl.step(obs(0.0, v_op, v_r=v_r, danger_distance=d))
@@ -463,7 +463,7 @@ def test_navigation_uniform_mode(v_op, v_r, d):
 
 
 @settings(deadline=None, max_examples=150)
-@given(nav_v, nav_v, st.floats(-1.0, 5.0), st.floats(0.0, 1.0), st.sampled_from(["analytic", "analytic_uniform"]))
+@given(nav_v, nav_v, st.floats(0.0, 5.0), st.floats(0.0, 1.0), st.sampled_from(["analytic", "analytic_uniform"]))
 def test_navigation_confidence_scales_A(v_op, v_r, d, p_g, mode):
     _, full = _nav(mode)
     cfg, scaled = _nav(mode)

@@ -18,8 +18,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from qpctl.blend.analytic import linear_blend
-from qpctl.blend.qp import qp_guideline
+from qpctl.sharing import linear_blend
+from qpctl.sharing import qp_guideline
 from qpctl.controller import INTIMATE_ZONE, ControllerConfig, Observation, SharedController
 from qpctl.features.corridor import CorridorFeatures
 from qpctl.frames import Mount
@@ -132,7 +132,7 @@ def test_a_remembered_doorpost_moves_with_the_chair_through_safe_stops():
     pose = last  # the memory is carried at the start of each tick: it is at the last tick's pose
     c, s = np.cos(pose[2]), np.sin(pose[2])
     rel = post - pose[:2]
-    remembered = ctrl._remembered_posts(Observation(t=2.0, v_op=np.zeros(2), joystick_t=2.0))
+    remembered = ctrl.recipe.posts.points()
     assert remembered[0] == pytest.approx([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]], abs=1e-9)
 
 

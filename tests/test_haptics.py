@@ -19,7 +19,7 @@ import pytest
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
-from qpctl.blend.analytic import projection_blend
+from qpctl.sharing import projection_blend
 from qpctl.controller import ControllerConfig, Observation, SharedController
 from qpctl.features.corridor import CorridorFeatures
 from qpctl.haptics import (

@@ -425,7 +425,7 @@ def test_failed_solve_gives_the_safe_command_and_a_fault(monkeypatch):
     cmd = ctrl.step(obs)
     assert any(f.startswith("qp_mpc_failed") for f in cmd.faults)
     np.testing.assert_allclose(cmd.u, ROBOT.limits.decelerate(np.array([0.5, 0.2]), DT))
-    assert ctrl._plan is None  # the next tick starts from a fresh linearisation
+    assert ctrl.recipe.receding.plan is None  # the next tick starts from a fresh linearisation
 
 
 @pytest.mark.parametrize("task", ["corridor_following", "doorway_passing", "navigation"])

@@ -17,6 +17,7 @@ Discrepancies with the printed thesis (each confirmed numerically in
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,6 +66,16 @@ class CorridorFeatures:
         """A not-seen corridor: valid=False, zero confidence, finite (0.0) placeholders so that
         no NaN propagates into a controller that forgets to check ``valid``."""
         return cls(x_f=0.0, theta_m=0.0, y_f=0.0, valid=False, confidence=0.0)
+
+
+X_F_AT_INFINITY = 1e3  # a vanishing point this far out is at infinity: the chair faces a wall (3.2.3)
+
+
+def usable(f: CorridorFeatures | None) -> bool:
+    """The one test of whether corridor features can be servoed and turned into wall distances:
+    seen, finite, and a vanishing point not at infinity."""
+    return (f is not None and f.valid and math.isfinite(f.x_f) and math.isfinite(f.theta_m)
+            and math.isfinite(f.y_f) and abs(f.x_f) < X_F_AT_INFINITY)
 
 
 def not_seen() -> CorridorFeatures:

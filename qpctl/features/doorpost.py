@@ -97,14 +97,15 @@ def doorpost_jacobian(f: DoorpostFeature, mount: Mount) -> Array:
     return np.vstack([phi_row, _r_row(f.phi_d, mount)])
 
 
-def desired_bearing(r: float, m: float, theta: float) -> float:
+def desired_bearing(r: float, m: float, theta: float, circular: bool = False) -> float:
     """phi_d* of (3.18)-(3.19): theta + arcsin(m/r) when r > m (a path tangent to the circle of
-    radius m about D), theta + pi/2 when r <= m (circling D).
+    radius m about D), theta + pi/2 when r <= m or on the circular branch (circling D). The one
+    definition: the printed and the corrected doorway laws (qpctl.laws) use it.
 
     ``theta`` is the camera yaw theta_2. m/r is clipped to 1 so that rounding as r -> m+ cannot
     push arcsin out of its domain; the two branches meet continuously at r = m.
     """
-    if r <= m:
+    if circular or r <= m:
         return float(theta + np.pi / 2)
     return float(theta + np.arcsin(min(m / r, 1.0)))
 

@@ -4,6 +4,9 @@
 # robot's own route follower (pure pursuit of the centre line); d_A is the footprint's
 # clearance; [d_A_min, d_A_max] = [0.5, 3.0] m (7.3.1) unless overridden. Compare the modes
 # none, analytic (7.7) and analytic_uniform (alpha_v = alpha_omega) with `--mode`.
+# The run measures the manoeuvre away from the wall, over within the first 10 s: it does not
+# reach the goal (reached_goal: false). The 27 m to the goal take about 68 s at the user's
+# 0.4 m/s and the duration is 40 s (the chair ends at x = 16.8 m on the centre line).
 name: navigation_weak_right
 dt: 0.05
 duration: 40.0

@@ -1,0 +1,73 @@
+"""Linear sharing (7.7): u = (I - A) v_op + A v_r, with A from the distance to danger (7.8)-(7.9).
+
+The analytic blend and its QP recast side by side: :func:`linear_blend` and :func:`qp_linear`
+give the same command away from the bounds (tests/test_blend_qp.py). :func:`blend_tasks` is the
+(7.7) level that every QP form with a reference ends with.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..activation import danger_activation, translational_assistance
+from ..hqp import DEFAULT_SOLVER, HQPResult, solve_hqp
+from ..task import Task, track
+
+Array = NDArray[np.float64]
+
+# weights below this drop a row: a zero weight leaves its slack free, the row does nothing
+_ZERO_WEIGHT = 1e-12
+
+
+def danger_assistance(d: float, d_min: float, d_max: float, uniform: bool = False, confidence: float = 1.0) -> Array:
+    """diag(A) = (alpha_v, alpha_omega) from the distance to danger d, (7.8)-(7.9).
+
+    ``uniform`` gives alpha_v = alpha_omega (the comparison of 7.3.1); ``confidence`` is P_g of
+    7.2.3, which scales A so that the robot assists only when it trusts the predicted goal (the
+    controller applies P_g itself, :meth:`qpctl.references.Reference.weigh`, and leaves it 1).
+    """
+    a_w = float(danger_activation(d, d_min, d_max))
+    a_v = a_w if uniform else float(translational_assistance(a_w))
+    return min(max(float(confidence), 0.0), 1.0) * np.array([a_v, a_w])
+
+
+def linear_blend(v_op: Array, v_r: Array, A: Array) -> Array:
+    """(7.7): u = (I - A) v_op + A v_r for a diagonal A given by its diagonal."""
+    A = np.asarray(A, dtype=float)
+    return (1.0 - A) * v_op + A * v_r
+
+
+def weighted_track(name: str, target: Array, weights: Array) -> Task | None:
+    """u_j = target_j with weight w_j, for the components whose weight is not zero (None when
+    none is left: a zero weight leaves its slack free, the row would do nothing)."""
+    b = np.asarray(target, dtype=float)
+    w = np.asarray(weights, dtype=float)
+    if w.shape != b.shape:
+        w = np.broadcast_to(w, b.shape)
+    keep = w > _ZERO_WEIGHT
+    if keep.all():
+        return Task(name, np.eye(b.size), b, b, w)
+    if not keep.any():
+        return None
+    return Task(name, np.eye(b.size)[keep], b[keep], b[keep], w[keep])
+
+
+def blend_tasks(v_op: Array, v_r: Array, A: Array, metric: Array | None = None) -> list[Task]:
+    """(7.7) as the tasks of one level: ||u - v_op||^2_(M (I - A)) + ||u - v_r||^2_(M A), whose
+    unconstrained optimum is (I - A) v_op + A v_r for any metric M > 0; M only says how v and
+    omega trade off when a higher level binds. The two tracks must share a level: a weighted
+    track of v_r above the user's would be met exactly for any A > 0, and the command would
+    jump as A leaves 0."""
+    A = np.minimum(np.maximum(np.asarray(A, dtype=float), 0.0), 1.0)
+    M = np.ones(A.size) if metric is None else np.asarray(metric, dtype=float)
+    tasks = [t for t in (weighted_track("user", v_op, M * (1.0 - A)), weighted_track("robot", v_r, M * A))
+             if t is not None]
+    return tasks or [track("user", v_op)]  # empty only for a zero metric, which configs refuse
+
+
+def qp_linear(v_op: Array, v_r: Array, A: Array, lo: Array, hi: Array, solver: str = DEFAULT_SOLVER,
+              warm=()) -> HQPResult:
+    """(7.7) as one level: min ||u - v_op||^2_(I - A) + ||u - v_r||^2_A under level 0, whose
+    unconstrained optimum is exactly (I - A) v_op + A v_r."""
+    return solve_hqp([blend_tasks(v_op, v_r, A)], lo, hi, solver, warm=warm)

@@ -1,0 +1,33 @@
+"""Barriers on the corridor walls: each footprint corner's clearance d with d_dot >= -gamma (d - d_safe)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..clearance import WallClearance, wall_clearance, wall_clearance_at
+from ..features.corridor import CorridorFeatures, usable
+from ..frames import Mount
+from ..robot import Footprint
+from ..task import barrier_constraint
+from .base import SAFETY, Rows
+
+Array = NDArray[np.float64]
+
+
+def wall_rows(wc: WallClearance, d_safe: float, gamma: float) -> Rows:
+    return Rows(barrier_constraint("walls", wc.d, wc.grad, d_safe, gamma), SAFETY, wc.smallest)
+
+
+def walls_at_pose(pose: Array, footprint: Footprint, width: float, d_safe: float, gamma: float) -> Rows:
+    """From the pose (0, y, theta) in the corridor frame, remembered by odometry while the
+    features are lost (:class:`qpctl.memory.corridor_pose.CorridorPose`): the walls never fade."""
+    return wall_rows(wall_clearance_at(*pose[1:], footprint, width), d_safe, gamma)
+
+
+def walls_seen(f: CorridorFeatures | None, mount: Mount, footprint: Footprint, width: float, d_safe: float,
+               gamma: float) -> Rows:
+    """From this tick's features; no rows when they are not usable."""
+    if not usable(f):
+        return Rows(None, SAFETY)
+    return wall_rows(wall_clearance(f, mount, footprint, width), d_safe, gamma)

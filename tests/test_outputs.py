@@ -1,0 +1,202 @@
+"""What a user reads without the source: docs/outputs.md names every field of result.json and
+compare.json and every column of trajectory.csv; the figures label every axis with its unit,
+share one time axis, draw the people of a group run; ``asc compare`` names its aggregates."""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from sim.cli import app
+from sim.config import SCENARIOS
+
+REPO = Path(__file__).resolve().parents[1]
+DOCS = (REPO / "docs" / "outputs.md").read_text()
+# one run of each task, cut short (the keys do not depend on the length)
+SHORT = {"assisted_corridor_drift": 3.0, "doorway_4_2_3_case1": 3.0, "navigation_weak_right": 3.0,
+         "group_walkers": 6.0}
+
+
+def invoke(*args):
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+def short_copy(tmp: Path, name: str, duration: float) -> Path:
+    data = yaml.safe_load((SCENARIOS / f"{name}.yaml").read_text())
+    data["duration"] = duration
+    path = tmp / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("outputs")
+    out = {}
+    for name, duration in SHORT.items():
+        res = invoke("run", short_copy(tmp, name, duration), "--out", tmp / name, "--no-figure")
+        assert res.exit_code == 0, res.output
+        out[name] = tmp / name
+    return out
+
+
+def documented(key: str) -> bool:
+    """``key`` appears in docs/outputs.md as code, alone or in a list like `z_error`, `x_error`."""
+    return f"`{key}`" in DOCS
+
+
+def keys(obj, prefix: str = "") -> set[str]:
+    found = set()
+    for k, v in obj.items():
+        found.add(k)
+        if isinstance(v, dict) and k not in ("metrics", "faults"):
+            found |= {f"{k}.{sub}" for sub in v}
+        elif k == "metrics":
+            found |= keys(v)
+    return found
+
+
+@pytest.mark.parametrize("name", list(SHORT))
+def test_every_result_field_is_documented(runs, name):
+    result = json.loads((runs[name] / "result.json").read_text())
+    for key in keys(result):
+        head, _, sub = key.partition(".")
+        assert documented(head), key
+        if sub:  # {median, p99} and {v, omega}: named in the field's row
+            row = next(line for line in DOCS.splitlines() if line.startswith(f"| `{head}`"))
+            assert sub in row, key
+
+
+@pytest.mark.parametrize("name", list(SHORT))
+def test_every_trajectory_column_is_documented_with_a_unit(runs, name):
+    header = next(csv.reader((runs[name] / "trajectory.csv").open()))
+    rows = {line.split("|")[1].strip(): line for line in DOCS.splitlines() if line.startswith("| `")}
+    for column in header:
+        row = next((line for cell, line in rows.items() if f"`{column}`" in cell), None)
+        assert row is not None, column
+        assert len(row.split("|")[2].strip()) > 0, f"{column}: no unit cell"
+
+
+def test_docs_stand_alone():
+    readme = (REPO / "README.md").read_text()
+    assert "shared/" not in readme
+    for link in re.findall(r"\]\(([^)#]+)\)", readme):
+        assert (REPO / link).exists(), link
+
+
+def test_user_exertion_is_in_radians_for_every_user():
+    from sim.metrics import speed_gap, user_exertion
+
+    rows = {"v_int": np.array([0.4, 0.4]), "v": np.array([0.3, 0.4]),
+            "omega_int": np.array([-0.3, 0.2]), "omega": np.array([-0.1, 0.2])}
+    # the weak-right user: only the turn below omega_th counts, 0.2 rad/s over 1 tick of 0.5 s
+    assert user_exertion("weak_right", {"omega_th": -0.1}, rows, 0.5) == pytest.approx(0.1)
+    # any other user: the turn-rate gap alone, never the speed gap (metres)
+    assert user_exertion("drift", {}, rows, 0.5) == pytest.approx(0.1)
+    assert speed_gap(rows, 0.5) == pytest.approx(0.05)
+
+
+# -- figures ----------------------------------------------------------------------------------
+@pytest.fixture
+def figures(monkeypatch):
+    """The figures ``plot`` and ``plot_comparison`` save, kept open for inspection."""
+    from matplotlib.figure import Figure
+
+    saved = []
+    monkeypatch.setattr(Figure, "savefig", lambda fig, *a, **k: saved.append(fig))
+    return saved
+
+
+def check_axes(fig, n_maps: int = 1) -> None:
+    axes = fig.axes
+    for a in axes:
+        for label in (a.get_xlabel(), a.get_ylabel()):
+            assert re.search(r"\[.+\]", label), f"no unit in {label!r}"
+    the_map, panels = axes[0], axes[n_maps:]
+    assert the_map.get_aspect() == 1.0  # equal aspect
+    assert the_map.get_xlabel() == "x [m]" and the_map.get_ylabel() == "y [m]"
+    assert all(a.get_xlabel() == "t [s]" for a in panels)
+    assert len({a.get_xlim() for a in panels}) == 1  # one time axis
+
+
+def test_run_figure_axes(tmp_path, figures):
+    from sim.report import plot
+    from sim.runner import run_variant
+
+    run = run_variant(short_copy(tmp_path, "navigation_weak_right", 2.0))
+    plot(run, tmp_path)
+    (fig,) = figures
+    check_axes(fig)
+    v, omega = fig.axes[-2:]
+    for a in (v, omega):  # the user's command and the command sent: other colour and other style
+        user, sent = (next(ln for ln in a.get_lines() if ln.get_label() == lab) for lab in ("user's command", "command sent"))
+        assert user.get_color() != sent.get_color() and user.get_linestyle() != sent.get_linestyle()
+    assert [ln.get_color() for ln in v.get_lines()] == [ln.get_color() for ln in omega.get_lines()]
+    assert any(ln.get_label() == "goal" for ln in fig.axes[0].get_lines())
+
+
+def test_group_figure_draws_people_o_space_and_meeting_point(tmp_path, figures):
+    from matplotlib.patches import Circle
+
+    from sim.report import plot
+    from sim.runner import run_variant
+
+    run = run_variant(short_copy(tmp_path, "group_pair", 2.0))
+    plot(run, tmp_path)
+    (fig,) = figures
+    check_axes(fig)
+    the_map = fig.axes[0]
+    labels = {ln.get_label() for ln in the_map.get_lines()}
+    assert {"O-space", "meeting point (at the end)"} <= labels
+    assert sum(isinstance(p, Circle) for p in the_map.patches) >= 3  # two people and the O-space
+
+
+def test_replayed_people_are_where_the_runner_had_them(tmp_path):
+    from qpctl.fformation import BODY_RADIUS
+    from sim.humans import footprint_distance
+    from sim.report import replay_people
+    from sim.runner import run_variant
+
+    run = run_variant(short_copy(tmp_path, "group_walkers", 6.0))
+    people = replay_people(run)
+    r = run.rows
+    for i in range(0, len(r["t"]), 10):
+        pose = np.array([r["x"][i], r["y"][i], r["theta"][i]])
+        d = footprint_distance(pose, run.setup.robot.footprint, people.tracks[i][:, :2]).min() - BODY_RADIUS
+        assert d == pytest.approx(r["people_distance"][i], abs=1e-9)
+
+
+# -- asc compare -------------------------------------------------------------------------------
+def test_compare_names_its_aggregates(tmp_path, figures):
+    path = short_copy(tmp_path, "assisted_corridor_drift", 2.0)
+    res = invoke("compare", path, "--modes", "none,analytic", "--trials", "2", "--out", tmp_path)
+    assert res.exit_code == 0, res.output
+    lines = [json.loads(line) for line in res.stdout.strip().splitlines()]
+    assert [line["mode"] for line in lines] == ["none", "analytic"]
+    data = json.loads((tmp_path / "compare.json").read_text())
+    assert data["trials"] == 2 and len(data["modes"]["none"]) == 2
+    for line in lines:
+        assert line["trials"] == 2
+        for key in set(line) - {"mode", "trials"}:
+            assert re.search(r"_(total|min|mean|trials)$", key) or key == "trials_with_collision", key
+            assert documented(key), key
+    rows = data["modes"]["analytic"]
+    agg = data["summary"]["analytic"]
+    assert agg["collisions_total"] == sum(r["collisions"] for r in rows)
+    assert agg["min_clearance_min"] == min(r["min_clearance"] for r in rows)
+    (fig,) = figures
+    check_axes(fig)
+
+
+def test_compare_no_figure(tmp_path):
+    path = short_copy(tmp_path, "assisted_corridor_drift", 1.0)
+    res = invoke("compare", path, "--modes", "none", "--out", tmp_path, "--no-figure")
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "compare.json").exists() and not (tmp_path / "comparison.png").exists()
