@@ -137,7 +137,9 @@ class SharedController:
         if ref is None:
             tick.faults.append("no_robot_command")
             return None
-        fault = trusted(ref, tick.t)
+        fault = trusted(ref, tick.t, self.robot.m)
+        if fault is None and self.mode.external and tick.obs.danger_distance is None:
+            fault = "missing_danger_distance"  # (7.8) cannot weigh a plugged-in source's reference either
         if fault:
             tick.faults.append(fault)
             return None

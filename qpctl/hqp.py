@@ -21,8 +21,8 @@ directions they leave free. After the level, its rows are held at the optimum:
   can get worse, and since the level's slacks were the least it allows, none can get better
   at another's expense. Such a slab is at least h - l wide.
 
-A level whose smallest weight is far below its largest is solved with proximal iterations
-and an active-set polish (:func:`_proximal`): the regularisation that makes each QP strictly
+A level whose smallest weight is far below its largest and that is left with a slack is
+solved again with proximal iterations and an active-set polish (:func:`_proximal`): the regularisation that makes each QP strictly
 convex would otherwise trade that weight's slack for a smaller command, or, made small enough
 not to, leave the solve ill-conditioned.
 
@@ -55,8 +55,8 @@ REGULARISATION = 1e-11
 WEAK_CURVATURE = 1e-10  # a level's curvature below this (weights scaled to 1) counts as free
 HOLD_TOL = 1e-11  # a held inequality row (unit norm) may move this far: active-set solvers refuse
 # a feasible set that is a single point of many active rows, which exact holds can leave
-POLISH_BELOW = 1e-2  # a level whose smallest weight is below this is polished (see _polish)
-POLISH_ACTIVE = 1e-9
+POLISH_BELOW = 1e-2  # a level whose smallest weight is below this goes through _proximal
+POLISH_ACTIVE = 1e-9  # a row within this of its bound counts as active when polishing
 PROX_SLACK = 1e-12  # (rows at unit norm) a level whose rows all have less slack is met: not iterated
 PROX_MU, PROX_ITERS = 1e-7, 8  # proximal-point weight (curvature at most 1) and iterations  # a row within this of its bound counts as active when polishing
 ZERO_ROW = 1e-12  # a task row of smaller norm is a zero row: it constrains and holds nothing
@@ -390,7 +390,7 @@ def _proximal(P0, q0, G, h, x, solver: str) -> Array:
     for _ in range(PROX_ITERS):
         try:
             nxt = _polish(P0, q0, G, h, _solve(P, q0 - PROX_MU * x, G, h, solver, x))
-        except SolverError:
+        except Exception:  # noqa: BLE001 - a solver's own exception: keep the point we have
             break
         if not f(nxt) < f(x) - 1e-15 * (1.0 + abs(f(x))):
             break
@@ -408,7 +408,7 @@ def _polish(P0, q0, G, h, x) -> Array:
     Ga = G[active]
     if Ga.shape[0]:
         _, s, vt = np.linalg.svd(Ga)
-        rank = int(np.count_nonzero(s > RANK_TOL))  # (G's rows are at unit norm)
+        rank = int(np.count_nonzero(s > RANK_TOL * s[0]))
         Z = vt[rank:].T
     else:
         Z = np.eye(x.size)
@@ -459,7 +459,9 @@ def solve_hqp(
     """Solve the levels in order under level 0: the box lo <= u <= hi and, when given, the
     coupled rows ``coupled`` = (G, h), G u <= h (their intersection must not be empty).
 
-    Empty levels are skipped. The returned u is always in level 0. ``status`` is "optimal"
+    Empty levels are skipped (statuses, ``levels`` and ``solved_by`` count the others). The
+    returned u is always in the box; the coupled rows hold to the solvers' accuracy (1e-9),
+    except on ``failed: level 0``, where u is the box point nearest 0. ``status`` is "optimal"
     only when every level was solved to its tolerance (see :class:`HQPResult`); ``solved_by``
     names the solver of each level ("held": met as it was, "shortcut": closed form, "fixed":
     the levels above leave it no freedom, "": not solved), and ``fallbacks`` each refusal of
@@ -476,6 +478,8 @@ def solve_hqp(
     zero-slack point is as good as another to the levels below, which are solved under the
     same holds).
     """
+    if not (np.isfinite(regularisation) and regularisation > 0):
+        raise ValueError(f"regularisation must be positive and finite, got {regularisation!r}")
     spec = SOLVER_SPECS.get(solver)
     if spec is None:
         raise ValueError(f"solver {solver!r} is not one of {', '.join(SOLVERS)}")
@@ -504,7 +508,8 @@ def solve_hqp(
     diagonal = _separable(stack.level(last))
     # (an equality row above is met by the last level's optimum only by chance: not worth trying)
     if diagonal is not None and not has_eq[:last].any():
-        u_sep = np.minimum(np.maximum(diagonal[0] / (diagonal[1] + regularisation), lo), hi)
+        num, den = diagonal  # exact: a column no row touches takes 0, the least command
+        u_sep = np.minimum(np.maximum(np.divide(num, den, out=np.zeros_like(num), where=den > 0), lo), hi)
         w = stack.slack(u_sep)
         if not w[:stack.bounds(last)[0]].any() and not (C0 @ u_sep > d0).any():
             # each higher level is at its best (zero residual) and the last at its optimum over
@@ -629,13 +634,15 @@ def _nearest_in_level0(lo, hi, C, d, solver, fallback) -> Array:
 def _separable(level: tuple[Array, Array, Array, Array]) -> tuple[Array, Array] | None:
     """A single level of equalities on single components (tracking tasks such as (7.7)'s)
     splits per component: with num_j = sum rho a b and den_j = sum rho a^2 over its rows,
-    u_j = clip(num_j / (den_j + eps), lo_j, hi_j) is its exact solution in the box, with no
+    u_j = clip(num_j / den_j, lo_j, hi_j) is its exact solution in the box, with no
     solver call, and (num, den) its objective. None when the level is not of that form."""
     A, l_, h_, rho = level
     # (lists compare faster than arrays this small; one nonzero in each row, and as many
     # nonzeros as rows, is one nonzero per row)
     if l_.tolist() != h_.tolist() or np.count_nonzero(A) != A.shape[0] or not A.any(axis=1).all():
         return None
-    rho = rho / rho.max()
-    # with one nonzero a per row, A' (rho b) and (A * A)' rho are those per-column sums
-    return A.T @ (rho * l_), (A * A).T @ rho
+    # with one nonzero a per row, A' (rho b) and (A * A)' rho are those per-column sums, scaled
+    # so that the largest curvature is 1 whatever the rows' size (the regularisation's scale)
+    num, den = A.T @ (rho * l_), (A * A).T @ rho
+    top = den.max()
+    return num / top, den / top

@@ -466,3 +466,21 @@ def test_a_solver_not_strict_is_refused_for_a_hierarchy(monkeypatch):
     with pytest.raises(ValueError, match="strict priorities"):
         solve_hqp(levels, -np.ones(2), np.ones(2), solver="osqp")
     assert solve_hqp(levels[1:], -np.ones(2), np.ones(2), solver="osqp").ok  # one level is no hierarchy
+
+
+@pytest.mark.parametrize("size", [1.0, 1e-4, 1e-6])
+def test_the_separable_shortcut_is_exact_for_rows_of_any_size(size):
+    """Tracking rows scaled by 1e-6 still give the target (the regularisation once pulled the
+    shortcut's command toward 0 by eps / den: 0.045 instead of 0.5 at 1e-6)."""
+    t = equality("track", [[size, 0.0], [0.0, size]], [0.5 * size, -0.2 * size])
+    r = solve_hqp([[t]], [-1.0, -1.0], [1.0, 1.0])
+    assert r.ok
+    np.testing.assert_allclose(r.u, [0.5, -0.2], atol=1e-9)
+    keep = interval("keep", [[1.0, 1.0]], [-1.0], [1.0])
+    np.testing.assert_allclose(solve_hqp([[keep], [t]], [-1.0, -1.0], [1.0, 1.0]).u, [0.5, -0.2], atol=1e-9)
+
+
+@pytest.mark.parametrize("eps", [0.0, -1e-11, float("nan")])
+def test_a_regularisation_that_is_not_positive_is_refused(eps):
+    with pytest.raises(ValueError, match="regularisation"):
+        solve_hqp([[equality("t", [[1.0, 0.0]], [0.5])]], [-1.0, -1.0], [1.0, 1.0], regularisation=eps)

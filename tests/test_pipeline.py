@@ -156,3 +156,31 @@ def test_phi_d_star_has_one_definition():
     from qpctl.features import doorpost
 
     assert laws.desired_bearing is doorpost.desired_bearing
+
+
+def test_a_plan_sampled_on_its_slot_boundaries_is_never_stale():
+    """2.1 // 0.1 is 20.0: a 20 Hz loop under a 10 Hz plan used to get the previous slot, a
+    full dt old plus an ulp, and one tick in ten lost its reference."""
+    plan = TimedPlan(t0=0.0, dt=0.1, commands=np.tile([0.3, 0.0], (200, 1)))
+    for k in range(300):
+        t = 0.05 * k
+        assert trusted(plan.sample(t), t, 2) is None, t
+
+
+@pytest.mark.parametrize("mode", ["autonomous", "analytic", "qp_linear", "qp"])
+def test_a_reference_of_the_wrong_length_is_refused_by_name(mode):
+    """A (1,) v_r broadcast over (v, omega): omega silently took v_r[0]."""
+    ctrl = SharedController(ControllerConfig(task="navigation", mode=mode))
+    cmd = ctrl.step(obs(0.0, v_r=np.array([0.3]), danger_distance=0.1))
+    assert "bad_reference_shape:observation" in cmd.faults or any(
+        f.startswith("bad_reference_shape") for f in cmd.faults), cmd.faults
+    assert not any(f.startswith("internal_error") for f in cmd.faults)
+
+
+@pytest.mark.parametrize("mode", ["analytic", "qp", "qp_mpc"])
+def test_a_plugged_in_source_without_its_distance_is_a_named_fault(mode):
+    ctrl = SharedController(ControllerConfig(task="navigation", mode=mode),
+                            reference=FromCallable(lambda tick: np.array([0.3, 0.0])))
+    cmd = ctrl.step(obs(0.0))
+    assert "missing_danger_distance" in cmd.faults
+    assert not any(f.startswith("internal_error") for f in cmd.faults)

@@ -37,10 +37,11 @@ def weigh(confidence: float, assistance):
     return min(max(float(confidence), 0.0), 1.0) * assistance  # (not np.clip: microseconds on a scalar)
 
 
-def trusted(ref: Reference | None, t: float) -> str | None:
+def trusted(ref: Reference | None, t: float, m: int | None = None) -> str | None:
     """None when ``ref`` may be used at time ``t``; otherwise the fault that says why not:
     ``stale_reference:<source>`` when older than its max_age (or stamped in the future),
-    ``non_finite_reference:<source>`` when v_r, its stamp or P_g is not a finite number."""
+    ``non_finite_reference:<source>`` when v_r, its stamp or P_g is not a finite number,
+    ``bad_reference_shape:<source>`` when v_r is not one value per command component (m)."""
     if ref is None:
         return None
     try:
@@ -48,8 +49,10 @@ def trusted(ref: Reference | None, t: float) -> str | None:
         finite = bool(np.isfinite(v).all()) and math.isfinite(ref.t) and math.isfinite(ref.confidence)
     except (TypeError, ValueError):
         finite = False
-    if not finite or v.ndim != 1:
+    if not finite:
         return f"non_finite_reference:{ref.source}"
+    if v.ndim != 1 or (m is not None and v.size != m):  # a (1,) v_r would broadcast over (v, omega)
+        return f"bad_reference_shape:{ref.source}"
     if not 0.0 <= t - ref.t <= ref.max_age:
         return f"stale_reference:{ref.source}"
     return None

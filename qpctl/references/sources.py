@@ -23,6 +23,9 @@ class ReferenceSource(Protocol):
     def __call__(self, tick) -> Reference | None: ...
 
 
+SLOT_EPS = 1e-9  # of a slot: a time this near a slot's start is in it
+
+
 @dataclass(frozen=True)
 class FromObservation:
     """The reference the observation carries: ``Observation.reference`` when given, else the
@@ -74,7 +77,8 @@ class TimedPlan:
         n = len(self.commands)
         if n == 0 or not math.isfinite(t) or t < self.t0:
             return None
-        k = min(int((t - self.t0) // self.dt), n - 1)
+        # (a tick on a slot's boundary, 2.1 // 0.1 = 20.0, belongs to the slot it starts)
+        k = min(int(math.floor((t - self.t0) / self.dt + SLOT_EPS)), n - 1)
         return Reference(np.asarray(self.commands[k], dtype=float), self.t0 + k * self.dt, self.confidence,
                          self.source, self.dt)
 
