@@ -27,8 +27,9 @@ convex would otherwise trade that weight's slack for a smaller command, or, made
 not to, leave the solve ill-conditioned.
 
 z = 0 (the higher levels' command) is always feasible, so a level can only fail numerically.
-A level whose solution still raises a higher level's residual r by more than PRIORITY_ABS +
-PRIORITY_REL r is refused: the cascade keeps the higher command and says so in ``status``.
+A level whose solution still raises a higher level's residual r by more than
+PRIORITY_ABS s + PRIORITY_REL r (s: that level's scale, see PRIORITY_ABS) is refused: the
+cascade keeps the higher command and says so in ``status``.
 """
 
 from __future__ import annotations
