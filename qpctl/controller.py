@@ -120,8 +120,6 @@ class SharedController:
         d = obs.danger_distance
         if d is not None and not (isinstance(d, Real) and d >= 0):  # NaN fails d >= 0; +inf: nothing in range
             return "bad_danger_distance"
-        if self.mode.external and d is None and (obs.v_r is not None or obs.reference is not None):
-            return "missing_danger_distance"  # (7.8) cannot weigh the reference without it
         return None
 
     def _reference(self, tick: Tick):
@@ -139,7 +137,7 @@ class SharedController:
             return None
         fault = trusted(ref, tick.t, self.robot.m)
         if fault is None and self.mode.external and tick.obs.danger_distance is None:
-            fault = "missing_danger_distance"  # (7.8) cannot weigh a plugged-in source's reference either
+            fault = "missing_danger_distance"  # (7.8) cannot weigh the reference without it: untrusted
         if fault:
             tick.faults.append(fault)
             return None

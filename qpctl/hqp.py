@@ -516,16 +516,17 @@ def solve_hqp(
             # each higher level is at its best (zero residual) and the last at its optimum over
             # a larger set (the usual tick: nothing is near its limit)
             return HQPResult(u_sep, stack.results(w), "optimal", spent, solved_by=("held",) * last + ("shortcut",))
-    return _cascade(stack, lo, hi, C0, d0, u, solver, fallback, regularisation, warm, trace, diagonal, spent)
+    return _cascade(stack, has_eq, lo, hi, C0, d0, u, solver, fallback, regularisation, warm, trace, diagonal, spent)
 
 
-def _cascade(stack, lo, hi, C0, d0, u, solver, fallback, regularisation, warm, trace, diagonal, spent) -> HQPResult:
-    """The levels one after another (see the module's docstring)."""
+def _cascade(stack, has_eq, lo, hi, C0, d0, u, solver, fallback, regularisation, warm, trace, diagonal,
+             spent) -> HQPResult:
+    """The levels one after another (see the module's docstring); ``has_eq``: which levels
+    hold an equality row."""
     free = hi - lo > 1e-12
     # components the box pins (level 0 collapsed to the fallback point) are held from the start
     held = _Held(u, None if free.all() else np.eye(lo.size)[:, free], C0, d0)
     last = len(stack.starts) - 1
-    has_eq = np.logical_or.reduceat(stack.lower == stack.upper, stack.starts)
     best = np.zeros(last + 1)  # each solved level's own optimal residual
     primal: list[Array] = []
     solved_by: list[str] = []

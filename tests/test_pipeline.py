@@ -147,8 +147,12 @@ def test_fix_a_negative_or_nan_distance_to_danger_gives_the_safe_command(d):
 
 
 def test_fix_a_reference_without_its_distance_to_danger_is_named():
+    """Like a stale one, a reference (7.8) cannot weigh is not used: the user drives alone,
+    whichever source gave it (the observation here, a plugged-in one below)."""
     cmd = nav().step(obs(0.0, v_r=np.zeros(2)))
-    assert cmd.faults == ("missing_danger_distance",) and np.array_equal(cmd.u, np.zeros(2))
+    alone = SharedController(ControllerConfig(task="navigation", mode="none")).step(obs(0.0))
+    assert cmd.faults == ("missing_danger_distance",)
+    np.testing.assert_array_equal(cmd.u, alone.u)
 
 
 def test_phi_d_star_has_one_definition():
@@ -172,8 +176,7 @@ def test_a_reference_of_the_wrong_length_is_refused_by_name(mode):
     """A (1,) v_r broadcast over (v, omega): omega silently took v_r[0]."""
     ctrl = SharedController(ControllerConfig(task="navigation", mode=mode))
     cmd = ctrl.step(obs(0.0, v_r=np.array([0.3]), danger_distance=0.1))
-    assert "bad_reference_shape:observation" in cmd.faults or any(
-        f.startswith("bad_reference_shape") for f in cmd.faults), cmd.faults
+    assert any(f.startswith("bad_reference_shape:") for f in cmd.faults), cmd.faults
     assert not any(f.startswith("internal_error") for f in cmd.faults)
 
 

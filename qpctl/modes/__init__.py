@@ -13,9 +13,9 @@ _NONE = "the user's command alone"
 MODES: dict[tuple[str, str], Mode] = {
     (m.task, m.name): m
     for m in (
-        Mode(corridor.TASK, "none", "none", (), _NONE, UserAlone), *corridor.MODES,
-        Mode(doorway.TASK, "none", "none", (), _NONE, UserAlone), *doorway.MODES,
-        Mode(navigation.TASK, "none", "none", (), _NONE, UserAlone), *navigation.MODES,
+        Mode(corridor.TASK, "none", "none", (), _NONE, UserAlone.build), *corridor.MODES,
+        Mode(doorway.TASK, "none", "none", (), _NONE, UserAlone.build), *doorway.MODES,
+        Mode(navigation.TASK, "none", "none", (), _NONE, UserAlone.build), *navigation.MODES,
         *group.MODES,
     )
 }

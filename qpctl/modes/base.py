@@ -67,8 +67,10 @@ class UserAlone:
 
     memories: tuple = ()
 
-    def __init__(self, config=None, robot=None) -> None:
-        pass
+    @classmethod
+    def build(cls, config, robot) -> UserAlone:
+        """A mode's recipe builder (the user alone needs neither)."""
+        return cls()
 
     def __call__(self, tick) -> Shared:
-        return Shared(tick.v_op, np.zeros(2))
+        return Shared(tick.v_op, np.zeros_like(tick.v_op))
