@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from qpctl.frames import wrap_angle
 from qpctl.references.sources import TimedPlan
-from qpctl.robot import Unicycle
+from qpctl.robots import Unicycle
 
 Array = NDArray[np.float64]
 

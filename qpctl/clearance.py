@@ -15,16 +15,20 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .features.corridor import CorridorFeatures
-from .frames import Mount
-from .robot import Footprint
+from .frames import ROBOT_JACOBIAN, Mount
+from .robots import Footprint
 
 Array = NDArray[np.float64]
+
+# u -> the planar body twist (vx, vy, omega) of the unicycle (6.7): the default map of every
+# rate below; a robot's own is :func:`qpctl.robots.planar_twist`
+UNICYCLE_PLANAR = ROBOT_JACOBIAN[[0, 1, 5]]
 
 
 @dataclass(frozen=True)
 class WallClearance:
     d: Array  # (8,): each corner's distance to the left wall, then to the right wall [m]
-    grad: Array  # (8, 2): d_dot = grad @ (v, omega)
+    grad: Array  # (8, m): d_dot = grad @ u
 
     @property
     def smallest(self) -> float:
@@ -39,18 +43,22 @@ def pose_from_features(f: CorridorFeatures, mount: Mount) -> tuple[float, float]
     return float(y_cam - (mount.l * np.sin(th) + mount.w * np.cos(th))), th
 
 
-def wall_clearance(f: CorridorFeatures, mount: Mount, footprint: Footprint, width: float) -> WallClearance:
-    """Corner distances to both walls of a corridor of ``width`` and their rates in u."""
-    return wall_clearance_at(*pose_from_features(f, mount), footprint, width)
+def wall_clearance(f: CorridorFeatures, mount: Mount, footprint: Footprint, width: float,
+                   planar: Array = UNICYCLE_PLANAR) -> WallClearance:
+    """Corner distances to both walls of a corridor of ``width`` and their rates in u
+    (``planar``: u -> the body twist (vx, vy, omega), 3 x m)."""
+    return wall_clearance_at(*pose_from_features(f, mount), footprint, width, planar)
 
 
-def wall_clearance_at(y: float, th: float, footprint: Footprint, width: float) -> WallClearance:
+def wall_clearance_at(y: float, th: float, footprint: Footprint, width: float,
+                      planar: Array = UNICYCLE_PLANAR) -> WallClearance:
     """The same for the robot at lateral offset y and heading th from the centre line."""
     c = footprint.corners()
     s, co = np.sin(th), np.cos(th)
     y_c = y + c[:, 0] * s + c[:, 1] * co
-    # y_corner_dot = v sin(theta) + omega (cx cos(theta) - cy sin(theta))
-    rate = np.column_stack([np.full(len(c), s), c[:, 0] * co - c[:, 1] * s])
+    # a corner moves by (vx - omega cy, vy + omega cx) in F_r; its lateral part in the corridor:
+    # y_corner_dot = vx sin(theta) + vy cos(theta) + omega (cx cos(theta) - cy sin(theta))
+    rate = np.column_stack([np.full(len(c), s), np.full(len(c), co), c[:, 0] * co - c[:, 1] * s]) @ planar
     d = np.concatenate([width / 2 - y_c, width / 2 + y_c])
     return WallClearance(d, np.vstack([-rate, rate]))
 
@@ -60,22 +68,24 @@ class DiscClearance:
     """Signed distance from the footprint to discs (people, the O-space) and its rate.
 
     ``d`` (n,): footprint-to-centre distance minus the disc radius (negative inside);
-    d_dot = grad @ (v, omega) + normal @ (disc velocity in the robot frame).
+    d_dot = grad @ u + normal @ (disc velocity in the robot frame).
     """
 
     d: Array
-    grad: Array  # (n, 2)
+    grad: Array  # (n, m)
     normal: Array  # (n, 2): unit vector from the nearest footprint point to the centre (robot frame)
 
 
-def disc_clearance(footprint: Footprint, centres: ArrayLike, radii: ArrayLike) -> DiscClearance:
+def disc_clearance(footprint: Footprint, centres: ArrayLike, radii: ArrayLike,
+                   planar: Array = UNICYCLE_PLANAR) -> DiscClearance:
     """Clearance of the footprint (a rectangle in the robot frame) to discs at ``centres`` (n, 2),
-    robot frame.
+    robot frame; ``planar`` maps u to the body twist (vx, vy, omega).
 
-    A centre c fixed in the world moves in F_r as c_dot = (-v + omega c_y, -omega c_x); with p
-    the nearest footprint point and n = (c - p)/|c - p|, d_dot = n . c_dot (p is fixed in F_r
-    and moves along its edge only tangentially, which does not change the distance to first
-    order), so grad = (-n_x, n_x c_y - n_y c_x).
+    A centre c fixed in the world moves in F_r as c_dot = (-vx + omega c_y, -vy - omega c_x);
+    with p the nearest footprint point and n = (c - p)/|c - p|, d_dot = n . c_dot (p is fixed
+    in F_r and moves along its edge only tangentially, which does not change the distance to
+    first order), so the gradient in the twist is (-n_x, -n_y, n_x c_y - n_y c_x): for the
+    unicycle, (-n_x, n_x c_y - n_y c_x) in (v, omega).
     """
     corners = footprint.corners()
     lo, hi = corners.min(axis=0), corners.max(axis=0)  # an axis-aligned rectangle in F_r
@@ -96,18 +106,18 @@ def disc_clearance(footprint: Footprint, centres: ArrayLike, radii: ArrayLike) -
     sign = np.where(inside, -1.0, 1.0)
     normal = sign[:, None] * normal
     d = sign * dist - r
-    grad = np.column_stack([-normal[:, 0], normal[:, 0] * C[:, 1] - normal[:, 1] * C[:, 0]])
+    grad = np.column_stack([-normal[:, 0], -normal[:, 1], normal[:, 0] * C[:, 1] - normal[:, 1] * C[:, 0]]) @ planar
     return DiscClearance(d, grad, normal)
 
 
-def nearest_obstacles(footprint: Footprint, points: ArrayLike, reach: float,
-                      sectors: int = 24) -> tuple[Array, DiscClearance]:
+def nearest_obstacles(footprint: Footprint, points: ArrayLike, reach: float, sectors: int = 24,
+                      planar: Array = UNICYCLE_PLANAR) -> tuple[Array, DiscClearance]:
     """The laser's obstacle points (n, 2) (robot frame) that a QP needs, and their clearances:
     those within ``reach`` of the footprint, and of them the nearest in each of ``sectors``
     equal sectors of bearing about the axle, nearest first. A wall gives hundreds of returns
     whose rows all say the same; one per sector keeps the level small and its rows apart."""
     P = np.atleast_2d(np.asarray(points, dtype=float)).reshape(-1, 2)
-    c = disc_clearance(footprint, P, 0.0)
+    c = disc_clearance(footprint, P, 0.0, planar)
     near = np.flatnonzero(c.d <= reach)
     sector = np.floor((np.arctan2(P[near, 1], P[near, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
     order = np.lexsort((c.d[near], sector))  # by sector, nearest first within each

@@ -20,7 +20,7 @@ from .hqp import DEFAULT_SOLVER, SOLVERS
 from .laws import CorridorLawGains, DoorwayLawParams, GroupJoiningParams, GroupStackParams
 from .modes import TASK_MODES
 from .mpc import MPCParams
-from .robot import Footprint
+from .robots import Footprint
 from .sharing.doorway import DoorwayAssistParams
 
 DOORPOST_CLEARANCE = 0.1  # m, side clearance the corrected doorway law keeps from the doorpost (ours)

@@ -31,7 +31,7 @@ from .observation import Command, Observation
 from .references.reference import trusted
 from .references.servo import doorpost_weight
 from .references.sources import FromObservation, ReferenceSource
-from .robot import Unicycle
+from .robots import RobotModel, Unicycle
 from .sharing.result import Shared
 from .terms.people import INTIMATE_ZONE
 from .tick import Tick
@@ -43,17 +43,20 @@ __all__ = ["DOORPOST_CLEARANCE", "INTIMATE_ZONE", "TASK_MODES", "X_F_AT_INFINITY
 
 
 class SharedController:
-    """Runs ``config.task`` in ``config.mode`` for a unicycle; holds u_prev and the mode's parts.
+    """Runs ``config.task`` in ``config.mode`` for ``robot`` (any
+    :class:`~qpctl.robots.RobotModel`, the wheelchair's unicycle by default); holds u_prev and
+    the mode's parts. A mode written for other robots is refused here (ValueError).
 
     ``reference``: where the modes that share an outside reference (navigation) get it each
     tick: any :class:`~qpctl.references.ReferenceSource` (a tracked plan, a callable); by
     default the observation's own (``Observation.reference``, or its bare ``v_r``)."""
 
-    def __init__(self, config: ControllerConfig, robot: Unicycle | None = None,
+    def __init__(self, config: ControllerConfig, robot: RobotModel | None = None,
                  reference: ReferenceSource | None = None) -> None:
         self.config = config
         self.robot = robot or Unicycle()
         self.mode: Mode = MODES[(config.task, config.mode)]
+        self.mode.check_robot(self.robot)
         self.source = reference or FromObservation(config.reference_max_age)
         self.reset()
 
@@ -62,6 +65,7 @@ class SharedController:
         self.u_prev = np.zeros(self.robot.m) if u0 is None else np.asarray(u0, dtype=float)
         self._v_op_prev = self.u_prev.copy()
         self._t_prev: float | None = None
+        self._state: Array | None = None  # the last state received, carried by u (safe stops)
         self.recipe = self.mode.build(self.config, self.robot)
 
     @property
@@ -79,18 +83,20 @@ class SharedController:
             bad = clock_fault or self._check(obs)
             if bad:
                 return self._safe(dt, bad)
+            if obs.state is not None:
+                self._state = np.asarray(obs.state, dtype=float)
             for memory in self.recipe.memories:
                 memory.see(obs)
             if obs.t - obs.joystick_t > self.config.joystick_timeout:
                 return self._safe(dt, "stale_joystick")
             v_op = self._limit_user(np.asarray(obs.v_op, dtype=float), dt)
-            limits = self.robot.limits
-            tick = Tick(obs.t, dt, v_op, self.u_prev, limits.level0_box(self.u_prev, dt), obs, self.config,
-                        self.robot, faults)
+            state = self._state
+            level0 = self.robot.level0(state, self.u_prev, dt)
+            tick = Tick(obs.t, dt, v_op, self.u_prev, level0, state, obs, self.config, self.robot, faults)
             if self.mode.external:
                 tick.reference = self._reference(tick)
             shared: Shared = self.recipe(tick)
-            u = limits.clamp(shared.u, self.u_prev, dt)
+            u = level0.nearest(shared.u)
             # the force points along the correction actually applied, after the clamp
             force = np.zeros(2) if shared.share is None else force_feedback(u, v_op, shared.share, self.config.force)
             if not finite(shared.u, u, shared.assist, force):
@@ -100,7 +106,7 @@ class SharedController:
         except Exception as exc:  # the loop must never raise: record and stop safely
             return self._safe(dt, f"internal_error:{type(exc).__name__}", faults)
         clamped = bool(np.any(np.abs(u - shared.u) > 1e-12))
-        self.u_prev = u
+        self._sent(u, dt)
         return Command(u, shared.assist, force, shared.u, v_op, clamped, shared.diagnostics, tuple(faults))
 
     def _check(self, obs: Observation) -> str | None:
@@ -109,7 +115,12 @@ class SharedController:
             return "missing_user_command"
         if np.shape(obs.v_op) != (self.robot.m,):
             return "bad_user_command"
-        if not finite(obs.t, obs.v_op, obs.joystick_t, obs.v_f, obs.v_r, obs.confidence, obs.people, obs.obstacles):
+        if obs.state is None and self.robot.needs_state:
+            return "missing_robot_state"  # its level 0 (joint, steering limits) depends on it
+        if obs.state is not None and np.shape(obs.state) != (self.robot.state_size,):
+            return "bad_robot_state"
+        if not finite(obs.t, obs.v_op, obs.joystick_t, obs.v_f, obs.v_r, obs.confidence, obs.people, obs.obstacles,
+                      obs.state):
             return "non_finite_input"
         if obs.joystick_t > obs.t:
             return "joystick_from_future"
@@ -190,9 +201,21 @@ class SharedController:
             self._t_prev += dt
         return dt, fault
 
-    def _safe(self, dt: float, fault: str, faults: list[str] | None = None) -> Command:
-        u = self.robot.limits.decelerate(self.u_prev, dt)
+    def _sent(self, u: Array, dt: float) -> None:
+        """u goes out: it is the next tick's u_prev, and the state it leads to is the one a
+        safe stop uses until the next state arrives."""
         self.u_prev = u
+        if self._state is not None:
+            self._state = self.robot.integrate(self._state, u, dt)
+
+    def _safe(self, dt: float, fault: str, faults: list[str] | None = None) -> Command:
+        if self._state is None and self.robot.needs_state:
+            # no state yet: the rate box alone, toward rest (slowing down never takes a joint
+            # further than keeping on would)
+            u = self.robot.limits.decelerate(self.u_prev, dt)
+        else:
+            u = self.robot.decelerate(self._state, self.u_prev, dt)
+        self._sent(u, dt)
         # the user's limited command restarts from what the chair does: otherwise, once inputs
         # are trusted again, it would ramp back from its old value even if the user asks for 0
         self._v_op_prev = u.copy()

@@ -30,7 +30,7 @@ import numpy as np
 
 from .checks import non_negative
 from .frames import Mount
-from .robot import Footprint
+from .robots import Footprint
 
 
 @dataclass(frozen=True)

@@ -69,9 +69,10 @@ class Mount:
         R = self.rotation
         return twist_transform(R, -R @ np.array([self.l, self.w, 0.0]))
 
-    def jacobian(self) -> Array:
-        """6 x 2 map from u = (v, omega) to the sensor twist, cWr rJr (6.7)."""
-        return self.twist_matrix() @ ROBOT_JACOBIAN
+    def jacobian(self, twist: Array = ROBOT_JACOBIAN) -> Array:
+        """6 x m map from u to the sensor twist, cWr rJr (6.7): ``twist`` is the robot's rJr
+        (6 x m, u -> its body twist; the unicycle's (v, omega) by default)."""
+        return self.twist_matrix() @ twist
 
     def velocity(self, v: float, omega: float) -> tuple[float, float, float]:
         """(c_vx, c_vz, c_omega_y) of (3.5); the other components of (3.4) are zero."""

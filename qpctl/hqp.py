@@ -2,7 +2,7 @@
 levels held by elimination, as in Escande, Mansard and Wieber (IJRR 2014).
 
 Level 0 is hard: the box lo <= u <= hi (the velocity bounds intersected with the rate bounds
-around u_prev, :meth:`qpctl.robot.Limits.level0_box`), plus optional coupled rows G u <= h of
+around u_prev, :meth:`qpctl.robots.Limits.level0_box`), plus optional coupled rows G u <= h of
 the robot (wheel speeds, curvature). Level p >= 1 is a list of tasks; with one slack w_i per
 interval row it solves
 
@@ -59,7 +59,7 @@ HOLD_TOL = 1e-11  # a held inequality row (unit norm) may move this far: active-
 POLISH_BELOW = 1e-2  # a level whose smallest weight is below this goes through _proximal
 POLISH_ACTIVE = 1e-9  # a row within this of its bound counts as active when polishing
 PROX_SLACK = 1e-12  # (rows at unit norm) a level whose rows all have less slack is met: not iterated
-PROX_MU, PROX_ITERS = 1e-7, 8  # proximal-point weight (curvature at most 1) and iterations  # a row within this of its bound counts as active when polishing
+PROX_MU, PROX_ITERS = 1e-7, 8  # proximal-point weight (curvature at most 1) and iterations
 ZERO_ROW = 1e-12  # a task row of smaller norm is a zero row: it constrains and holds nothing
 RANK_TOL = 1e-9  # held rows (unit norm) in the free directions: singular values below this are zero
 # the guarantee: a lower level never raises a higher one's residual r by more than
@@ -641,7 +641,8 @@ def _separable(level: tuple[Array, Array, Array, Array]) -> tuple[Array, Array] 
     A, l_, h_, rho = level
     # (lists compare faster than arrays this small; one nonzero in each row, and as many
     # nonzeros as rows, is one nonzero per row)
-    if l_.tolist() != h_.tolist() or np.count_nonzero(A) != A.shape[0] or not A.any(axis=1).all():
+    # (a row whose entry is below ZERO_ROW is a zero row: its square can underflow to 0)
+    if l_.tolist() != h_.tolist() or np.count_nonzero(A) != A.shape[0] or not (abs(A).max(axis=1) > ZERO_ROW).all():
         return None
     # with one nonzero a per row, A' (rho b) and (A * A)' rho are those per-column sums, scaled
     # so that the largest curvature is 1 whatever the rows' size (the regularisation's scale)

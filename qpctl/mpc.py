@@ -1,14 +1,14 @@
 """Receding-horizon shared control (the ``qp_mpc`` mode): one condensed QP per tick.
 
 The horizon holds N inputs u_k = (v_k, omega_k), k = 0..N-1, of the unicycle (1.1)-(1.2)
-integrated exactly over each tick (the arc of :meth:`qpctl.robot.Unicycle.integrate`), from the
+integrated exactly over each tick (the arc of :meth:`qpctl.robots.Unicycle.integrate`), from the
 state x_0 = (x, y, theta) the controller knows: the pose relative to the corridor's centre line
 reconstructed from the features (3.2.1, :func:`qpctl.clearance.pose_from_features`), or the
 robot's own frame when only doorposts (3.15)-(3.17) are seen. Each tick solves
 
     min  sum_k ||u_k - t||^2_Q + sum_{k>=1} ||u_k - u_{k-1}||^2_R + sum_i (rho_1 s_i + rho_2 s_i^2)
     s.t. u_0 in level 0 (the velocity box and the rate box around u_prev, with the fallback move
-         toward the box: :meth:`qpctl.robot.Limits.level0_box`, exactly as :mod:`qpctl.hqp`),
+         toward the box: :meth:`qpctl.robots.Limits.level0_box`, exactly as :mod:`qpctl.hqp`),
          u_k in the box reachable from level 0, |u_k - u_{k-1}| <= du_max dt,
          d_i(x_k) + grad d_i . (x_k - xbar_k) + s_i >= d_safe,  s_i >= 0,
 
@@ -47,7 +47,7 @@ from .checks import non_negative, positive
 from .clearance import pose_from_features
 from .features.corridor import CorridorFeatures
 from .frames import Mount
-from .robot import Footprint, Limits
+from .robots import Footprint, Limits
 
 Array = NDArray[np.float64]
 

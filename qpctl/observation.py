@@ -38,12 +38,15 @@ class Observation:
     obstacles: Array | None = None  # (n, 2) the laser's other returns (walls) in F_r; None: no scan this tick
     v_r_t: float | None = None  # when v_r was computed [s]; None: at t
     reference: Reference | None = None  # a timed reference; supersedes v_r, v_r_t and confidence
+    # the robot's state (RobotModel.state_size: a base's pose, an arm's joint angles); needed
+    # every tick by robots whose level 0 depends on it (RobotModel.needs_state)
+    state: Array | None = None
 
 
 @dataclass(frozen=True)
 class Command:
     u: Array  # the command sent, inside level 0
-    assist: Array  # (alpha_v, alpha_omega) the mode applied
+    assist: Array  # the assistance the mode applied per command component ((alpha_v, alpha_omega))
     force: Array  # joystick force (f_x, f_y) [N]
     u_blend: Array  # the blend's output before the level-0 clamp
     v_op: Array  # the user's command as the blend received it (limited to level 0)

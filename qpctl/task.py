@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .features.corridor import CorridorFeatures, corridor_jacobian
 from .features.doorpost import DoorpostFeature, doorpost_jacobian
-from .frames import Mount
+from .frames import ROBOT_JACOBIAN, Mount
 
 Array = NDArray[np.float64]
 
@@ -90,28 +90,32 @@ def track(name: str, target: ArrayLike, weights: ArrayLike | None = None) -> Tas
     return equality(name, np.eye(target.size), target, weights)
 
 
-def corridor_task(f: CorridorFeatures, mount: Mount, lam: float, s_star: ArrayLike) -> Task:
-    """The corridor features as an equality task: J u = -lambda (s - s*), the task of (4.6)."""
-    J = corridor_jacobian(f, mount)
+def corridor_task(f: CorridorFeatures, mount: Mount, lam: float, s_star: ArrayLike,
+                  twist: Array = ROBOT_JACOBIAN) -> Task:
+    """The corridor features as an equality task: J u = -lambda (s - s*), the task of (4.6)
+    (``twist``: the robot's map from u to its body twist)."""
+    J = corridor_jacobian(f, mount, twist)
     e = f.as_array() - np.asarray(s_star, dtype=float)
     return equality("corridor", J, -lam * e, gain=lam)
 
 
-def corridor_interval_task(f: CorridorFeatures, mount: Mount, lam: float, lower: ArrayLike, upper: ArrayLike) -> Task:
+def corridor_interval_task(f: CorridorFeatures, mount: Mount, lam: float, lower: ArrayLike, upper: ArrayLike,
+                           twist: Array = ROBOT_JACOBIAN) -> Task:
     """The corridor features kept in [lower, upper]: lambda (s- - s) <= J u <= lambda (s+ - s).
 
     With s_dot = J u this bounds the rate at which a feature approaches a limit by lambda times
     the distance left, so a feature inside its interval never crosses it (in continuous time).
     """
-    J = corridor_jacobian(f, mount)
+    J = corridor_jacobian(f, mount, twist)
     s = f.as_array()
     return interval("corridor_interval", J, lam * (np.asarray(lower) - s), lam * (np.asarray(upper) - s), gain=lam)
 
 
-def doorpost_task(f: DoorpostFeature, mount: Mount, lam: float, phi_star: float, rate_row: ArrayLike | None = None) -> Task:
+def doorpost_task(f: DoorpostFeature, mount: Mount, lam: float, phi_star: float, rate_row: ArrayLike | None = None,
+                  twist: Array = ROBOT_JACOBIAN) -> Task:
     """The doorpost bearing: (phi_dot - phi_dot*) = -lambda (phi_d - phi_d*), one row of (3.23)
     (minus the row of d phi_d*/du of (3.24)-(3.26) when given)."""
-    row = doorpost_jacobian(f, mount)[0]
+    row = doorpost_jacobian(f, mount, twist[[0, 1, 5]])[0]
     if rate_row is not None:
         row = row - np.ravel(rate_row)
     return equality("doorpost", row[None, :], np.array([-lam * (f.phi_d - phi_star)]), gain=lam)

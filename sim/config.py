@@ -46,7 +46,7 @@ from qpctl.laws import (
     SocialConstraintParams,
 )
 from qpctl.mpc import MPC_SOLVERS, MPCParams
-from qpctl.robot import Footprint, Limits, Unicycle
+from qpctl.robots import Footprint, Limits, Unicycle
 
 from .geometry import footprint_world, polygon_point_distance, polygon_segment_distance
 

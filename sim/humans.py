@@ -28,7 +28,7 @@ from qpctl.checks import non_negative, positive
 from qpctl.fformation import BODY_RADIUS, FFormation, MeetingPoint, fformation, meeting_point
 from qpctl.features.group import GroupFeatures, group_features
 from qpctl.frames import Mount
-from qpctl.robot import Footprint
+from qpctl.robots import Footprint
 
 from .geometry import footprint_world
 from .sensors import laser_scan

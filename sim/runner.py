@@ -19,7 +19,7 @@ from qpctl.controller import Command, ControllerConfig, Observation, SharedContr
 from qpctl.features.corridor import CorridorFeatures
 from qpctl.frames import Mount
 from qpctl.haptics import SpringJoystick
-from qpctl.robot import Unicycle
+from qpctl.robots import Unicycle
 
 from . import sensors
 from .config import (ConfigError, Scenario, check_start, load_controller, load_laser, load_robot, load_scenario, load_social,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from qpctl.robot import Unicycle
+from qpctl.robots import Unicycle
 
 DT = 1e-5  # central-difference step: truncation ~1e-10 |f'''|, rounding ~1e-11
 _ROBOT = Unicycle()

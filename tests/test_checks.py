@@ -13,7 +13,7 @@ from qpctl.controller import ControllerConfig, CorridorAssist, Interval
 from qpctl.haptics import ForceParams
 from qpctl.laws import CorridorLawGains, DoorwayLawParams, GroupOrbitParams, GroupStackParams, SocialConstraintParams
 from qpctl.mpc import MPCParams
-from qpctl.robot import Limits
+from qpctl.robots import Limits
 from sim.humans import Walker
 
 NAN = float("nan")

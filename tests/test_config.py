@@ -20,7 +20,7 @@ from qpctl.haptics import ForceParams
 from qpctl.laws import (CorridorLawGains, DoorwayLawParams, GroupJoiningParams, GroupOrbitParams, GroupStackParams,
                         SocialConstraintParams)
 from qpctl.mpc import MPCParams
-from qpctl.robot import Footprint
+from qpctl.robots import Footprint
 from sim import config as sc
 
 REPO = Path(__file__).resolve().parents[1]
@@ -200,3 +200,19 @@ def test_a_scenario_is_found_by_name_or_by_its_package_path_from_anywhere(tmp_pa
     assert sc.load_scenario("assisted_corridor_drift")[0].name == "mine"
     with pytest.raises(sc.ConfigError, match="no built-in scenario of that name .*assisted_corridor_drift"):
         sc.load_scenario("no_such_scenario")
+
+
+def test_configs_list_the_modes_of_the_registry():
+    """configs/modes.yaml is what `python -m qpctl.modes` prints: the registry, never stale."""
+    import subprocess
+    import sys
+
+    from sim.config import CONFIGS
+
+    text = (CONFIGS / "modes.yaml").read_text()
+    printed = subprocess.run([sys.executable, "-m", "qpctl.modes"], capture_output=True, text=True, check=True).stdout
+    assert text == printed
+    from qpctl.modes import TASK_MODES, catalogue
+
+    listed = yaml.safe_load(text)
+    assert listed == catalogue() and {t: tuple(m) for t, m in listed.items()} == TASK_MODES

@@ -21,7 +21,7 @@ from qpctl.features.group import (
     to_robot_frame,
 )
 from qpctl.frames import Mount
-from qpctl.robot import Footprint
+from qpctl.robots import Footprint
 
 
 def random_case(rng: np.random.Generator):

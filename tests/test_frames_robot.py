@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from qpctl.frames import Mount, ROBOT_JACOBIAN, mount_rotation, rot_z, skew, twist_transform, wrap_angle
-from qpctl.robot import Footprint, Limits, Unicycle
+from qpctl.robots import Footprint, Limits, Unicycle
 
 angles = st.floats(-np.pi, np.pi)
 small = st.floats(-1.0, 1.0)

@@ -28,7 +28,7 @@ from qpctl.laws import (
     group_orbit,
     group_qp_levels,
 )
-from qpctl.robot import Unicycle
+from qpctl.robots import Unicycle
 from sim.humans import footprint_distance, join_clearance, starts_around
 
 LASER = Mount(l=0.8, w=0.0, h=0.35, theta=0.0, fov=np.deg2rad(240.0))

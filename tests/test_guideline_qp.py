@@ -23,7 +23,7 @@ from qpctl.sharing import qp_guideline
 from qpctl.controller import INTIMATE_ZONE, ControllerConfig, Observation, SharedController
 from qpctl.features.corridor import CorridorFeatures
 from qpctl.frames import Mount
-from qpctl.robot import Unicycle
+from qpctl.robots import Unicycle
 from qpctl.task import barrier_constraint
 from sim.geometry import footprint_world, polygon_point_distance
 from sim.sensors import corridor_features, doorpost_feature

@@ -14,7 +14,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from qpctl.hqp import SOLVER_SPECS, SOLVERS, solve_hqp
-from qpctl.robot import Limits
+from qpctl.robots import Limits
 from qpctl.task import Task, barrier_constraint, distance_constraint, equality, interval, stack, track
 
 # examples per property: 2,000 in CI (the floor of the first QP issue); HQP_EXAMPLES lowers it
@@ -484,3 +484,13 @@ def test_the_separable_shortcut_is_exact_for_rows_of_any_size(size):
 def test_a_regularisation_that_is_not_positive_is_refused(eps):
     with pytest.raises(ValueError, match="regularisation"):
         solve_hqp([[equality("t", [[1.0, 0.0]], [0.5])]], [-1.0, -1.0], [1.0, 1.0], regularisation=eps)
+
+
+def test_a_row_whose_square_underflows_is_a_zero_row():
+    """Found by hypothesis: a tracking row of size 2e-252 has a^2 = 0 in floating point, so the
+    separable shortcut divided by a zero curvature (NaN, then a truncated result). Below
+    ZERO_ROW a row is a zero row, which holds nothing: the answer is the least command."""
+    tiny = [Task("tiny", np.array([[0.0, 2e-252]]), np.zeros(1), np.zeros(1), np.ones(1))]
+    for levels in ([tiny], [[Task("zero", np.zeros((1, 2)), np.zeros(1), np.zeros(1), np.ones(1))], tiny]):
+        r = solve_hqp(levels, np.zeros(2), np.full(2, 0.125))
+        assert r.ok and np.array_equal(r.u, np.zeros(2))

@@ -10,7 +10,7 @@ import pytest
 
 from qpctl.fformation import fformation
 from qpctl.frames import Mount
-from qpctl.robot import Footprint
+from qpctl.robots import Footprint
 from sim.config import CONFIGS, ConfigError, load_scenario, validate, Scenario
 from sim.geometry import footprint_world
 from qpctl.clearance import disc_clearance, nearest_obstacles

@@ -10,7 +10,7 @@ What must hold (issue 3, ARCHITECTURE.md "The QP form"):
   user who drifts into the wall, even with the robot's own task switched off (A = 0); off a
   post met head-on at v_max (a horizon of at least v_max / (2 dv_max) sees it in time); and
   out of a walking person's intimate zone, the person extrapolated at constant velocity;
-* the model is the exact unicycle (1.1)-(1.2) of qpctl.robot, and every Jacobian (one step,
+* the model is the exact unicycle (1.1)-(1.2) of qpctl.robots, and every Jacobian (one step,
   condensed horizon, distance rows) matches finite differences of independent numpy code and
   casadi's own differentiation of the whole rollout;
 * a failed solve gives the safe command and a fault, never an exception; same inputs, same output.
@@ -31,7 +31,7 @@ import qpctl.mpc as mpc
 from qpctl.controller import ControllerConfig, Observation, SharedController
 from qpctl.features.doorpost import doorpost_points
 from qpctl.frames import Mount
-from qpctl.robot import Footprint, Limits, Unicycle
+from qpctl.robots import Footprint, Limits, Unicycle
 from sim import sensors
 from sim.config import ConfigError, load_scenario
 from sim.geometry import footprint_world, polygon_point_distance
@@ -62,7 +62,7 @@ def corridor(width: float) -> mpc.Surroundings:
 
 
 def rollout(x0: np.ndarray, U: np.ndarray, dt: float) -> np.ndarray:
-    """x_1..x_N with qpctl.robot's own exact integration (numpy, independent of casadi)."""
+    """x_1..x_N with qpctl.robots' own exact integration (numpy, independent of casadi)."""
     xs, x = [], np.asarray(x0, float)
     for u in U:
         x = ROBOT.integrate(x, u, dt)

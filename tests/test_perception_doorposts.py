@@ -30,7 +30,7 @@ from perception.doorposts import (
 from perception.lines import detect_segments
 from qpctl.features.doorpost import DoorpostFeature
 from qpctl.frames import Mount
-from qpctl.robot import Unicycle
+from qpctl.robots import Unicycle
 from sim import sensors
 from sim.camera_sim import CorridorRenderer, Scene, render_camera, sample_appearance
 from sim.world import Door

@@ -15,7 +15,7 @@ from scipy.optimize import linprog
 
 from qpctl.frames import ROBOT_JACOBIAN, wrap_angle
 from qpctl.hqp import solve_hqp
-from qpctl.robot import Limits
+from qpctl.robots import Limits
 from qpctl.robots import ROBOTS, Bicycle, Level0, Omnidirectional, PlanarArm, RobotModel, Unicycle, make_robot
 from qpctl.robots.braking import braking_speed
 from qpctl.task import interval, track
@@ -124,7 +124,7 @@ def test_level0_never_asks_more_than_the_rate_limits(name, seed):
 @settings(max_examples=200)
 @given(seed=seeds)
 def test_unicycle_level0_without_wheels_is_limits_level0_box(seed):
-    """The new model keeps today's rule (qpctl.robot.Limits.level0_box), fallback included."""
+    """The new model keeps today's rule (qpctl.robots.Limits.level0_box), fallback included."""
     rng = np.random.default_rng(seed)
     robot = random_robot("unicycle", rng, rows=False)
     u_prev, dt = random_u(robot, rng, spread=3.0), random_dt(rng)

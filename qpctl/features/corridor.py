@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..frames import Mount
+from ..frames import ROBOT_JACOBIAN, Mount
 
 Array = NDArray[np.float64]
 
@@ -146,12 +146,13 @@ def corridor_interaction_matrix_printed(f: CorridorFeatures, h: float) -> Array:
     return L
 
 
-def corridor_jacobian(f: CorridorFeatures, mount: Mount) -> Array:
-    """J_s (2 x 2) with ds/dt = J_s u: rows (x_f, theta_m), columns (v, omega).
+def corridor_jacobian(f: CorridorFeatures, mount: Mount, twist: Array = ROBOT_JACOBIAN) -> Array:
+    """J_s (2 x m) with ds/dt = J_s u: rows (x_f, theta_m), columns u ((v, omega) by default).
 
-    J_s = L_s cWr rJr, the corrected (3.10) times the camera twist of (3.3)-(3.5).
+    J_s = L_s cWr rJr, the corrected (3.10) times the camera twist of (3.3)-(3.5), rJr the
+    robot's ``twist`` map (:meth:`qpctl.robots.RobotModel.twist`).
     """
-    return corridor_interaction_matrix(f, mount.h) @ mount.jacobian()
+    return corridor_interaction_matrix(f, mount.h) @ mount.jacobian(twist)
 
 
 def corridor_jacobian_closed_form(f: CorridorFeatures, mount: Mount) -> Array:

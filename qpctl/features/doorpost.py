@@ -15,7 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..frames import Mount
+from ..frames import ROBOT_JACOBIAN, Mount
+
+# u -> the planar body twist (vx, vy, omega) of the unicycle: the default of the rows below
+_UNICYCLE_PLANAR = ROBOT_JACOBIAN[[0, 1, 5]]
 
 Array = NDArray[np.float64]
 
@@ -72,29 +75,34 @@ def doorpost_from_image(x_p: float, y_p: float, h: float, ident: int = 0) -> Doo
     return DoorpostFeature(phi_d=phi, r=float(h / (y_p * np.cos(phi))), ident=ident)
 
 
-def _r_row(phi: float, mount: Mount) -> Array:
-    """dr/du = [-cos(phi_d - theta), l sin(phi_d - theta) + w cos(phi_d - theta)], (A.11)."""
+def _r_row(phi: float, mount: Mount, planar: Array = _UNICYCLE_PLANAR) -> Array:
+    """dr/du, (A.11): in the body twist (vx, vy, omega) it is
+    [-cos a, sin a, l sin a + w cos a] with a = phi_d - theta_2, times ``planar`` (u -> twist)."""
     a = phi - mount.theta
-    return np.array([-np.cos(a), mount.l * np.sin(a) + mount.w * np.cos(a)])
+    s, c = np.sin(a), np.cos(a)
+    return np.array([-c, s, mount.l * s + mount.w * c]) @ planar
 
 
-def doorpost_jacobian(f: DoorpostFeature, mount: Mount) -> Array:
-    """2 x 2 Jacobian: rows (phi_d, r), columns (v, omega).
+def doorpost_jacobian(f: DoorpostFeature, mount: Mount, planar: Array = _UNICYCLE_PLANAR) -> Array:
+    """2 x m Jacobian: rows (phi_d, r), columns u ((v, omega) by default; ``planar`` maps u to
+    the body twist (vx, vy, omega), :func:`qpctl.robots.planar_twist`).
 
-    With a = phi_d - theta_2 (theta_2 = mount.theta):
+    With a = phi_d - theta_2 (theta_2 = mount.theta), for the unicycle:
 
     * phi_d_dot = omega + (1/r)[sin(a) v + (l cos a - w sin a) omega], (3.23) / (A.7);
     * r_dot = -cos(a) v + (l sin a + w cos a) omega, (A.11).
 
-    Both follow from x_dot = -v - omega x x (A.2) with the camera twist (3.5). Zeros for a
-    not-seen doorpost or r <= 0 (no information, and no division by the placeholder r).
+    Both follow from x_dot = -v - omega x x (A.2) with the camera twist (3.5); a sideways body
+    velocity vy adds cos(a) vy / r and sin(a) vy. Zeros for a not-seen doorpost or r <= 0 (no
+    information, and no division by the placeholder r).
     """
     if not f.valid or f.r <= 0.0:
-        return np.zeros((2, 2))
+        return np.zeros((2, planar.shape[1]))
     a = f.phi_d - mount.theta
     l, w = mount.l, mount.w
-    phi_row = np.array([np.sin(a) / f.r, 1.0 + (l * np.cos(a) - w * np.sin(a)) / f.r])
-    return np.vstack([phi_row, _r_row(f.phi_d, mount)])
+    s, c = np.sin(a), np.cos(a)
+    phi_row = np.array([s / f.r, c / f.r, 1.0 + (l * c - w * s) / f.r]) @ planar
+    return np.vstack([phi_row, _r_row(f.phi_d, mount, planar)])
 
 
 def desired_bearing(r: float, m: float, theta: float, circular: bool = False) -> float:
@@ -110,8 +118,8 @@ def desired_bearing(r: float, m: float, theta: float, circular: bool = False) ->
     return float(theta + np.arcsin(min(m / r, 1.0)))
 
 
-def desired_bearing_rate_row(f: DoorpostFeature, mount: Mount, m: float) -> Array:
-    """1 x 2 row d(phi_d*)/du, columns (v, omega), of (3.24)-(3.26).
+def desired_bearing_rate_row(f: DoorpostFeature, mount: Mount, m: float, planar: Array = _UNICYCLE_PLANAR) -> Array:
+    """1 x m row d(phi_d*)/du, columns u ((v, omega) by default), of (3.24)-(3.26).
 
     r > m: d/dt arcsin(m/r) = -m r_dot / (r sqrt(r^2 - m^2)) (3.24), with r_dot of (A.11); this
     equals the printed (3.25) since m/r = sin(phi_d* - theta_2) and
@@ -121,10 +129,10 @@ def desired_bearing_rate_row(f: DoorpostFeature, mount: Mount, m: float) -> Arra
     for that reason, a choice left to the controller. Zeros for a not-seen doorpost.
     """
     if not f.valid or f.r <= m:
-        return np.zeros((1, 2))
+        return np.zeros((1, planar.shape[1]))
     r = f.r
     gain = -m / (r * np.sqrt(r * r - m * m))
-    return (gain * _r_row(f.phi_d, mount)).reshape(1, 2)
+    return (gain * _r_row(f.phi_d, mount, planar)).reshape(1, -1)
 
 
 def doorpost_points(posts: tuple[DoorpostFeature, ...], mount: Mount, limit: int) -> Array:

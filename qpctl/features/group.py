@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..fformation import FFormation, MeetingPoint
-from ..frames import Mount
+from ..frames import ROBOT_JACOBIAN, Mount
 
 Array = NDArray[np.float64]
 
@@ -164,15 +164,16 @@ def group_interaction_matrix_printed(f: GroupFeatures) -> Array:
     return L
 
 
-def group_jacobian(f: GroupFeatures, mount: Mount) -> Array:
-    """3 x 2 task Jacobian J_e = L sW_r rJ_r (6.6)-(6.8): rows (Z_h, X_h, L_h), columns (v, omega).
+def group_jacobian(f: GroupFeatures, mount: Mount, twist: Array = ROBOT_JACOBIAN) -> Array:
+    """3 x m task Jacobian J_e = L sW_r rJ_r (6.6)-(6.8): rows (Z_h, X_h, L_h), columns u
+    ((v, omega) by default; rJ_r is the robot's ``twist`` map).
 
     For a forward-looking sensor at (l, 0) (theta = 0): J_Zh = [-1, -X_h],
     J_Xh = [0, l + Z_h], J_Lh = [0, sign(X_1 - X_2)(Z_1 - Z_2)]. Zeros for a group not seen.
     """
     if not f.valid:
-        return np.zeros((3, 2))
-    return group_interaction_matrix(f) @ mount.jacobian()
+        return np.zeros((3, twist.shape[1]))
+    return group_interaction_matrix(f) @ mount.jacobian(twist)
 
 
 def group_jacobian_printed(f: GroupFeatures, mount: Mount) -> Array:

@@ -7,7 +7,7 @@ from numpy.typing import NDArray
 
 from ..clearance import disc_clearance
 from ..frames import Mount, wrap_angle
-from ..robot import Footprint
+from ..robots import Footprint
 from .odometry import Motion
 
 Array = NDArray[np.float64]

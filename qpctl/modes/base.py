@@ -28,7 +28,9 @@ class Recipe(Protocol):
 class Mode:
     """``task`` x ``name``, what it is made of (for listings: ``reference``, ``terms``,
     ``sharing``), and ``build(config, robot) -> Recipe``. ``external``: its reference is
-    shared by (7.8), so a reference without ``danger_distance`` is an input fault."""
+    shared by (7.8), so a reference without ``danger_distance`` is an input fault.
+    ``robots``: the robot models (by name) it is written for, None for any: the servo laws of
+    chapters 3, 4 and 6 solve for the unicycle's (v, omega)."""
 
     task: str
     name: str
@@ -37,10 +39,17 @@ class Mode:
     sharing: str
     build: Callable[[object, object], Recipe]
     external: bool = False
+    robots: tuple[str, ...] | None = ("unicycle",)
 
     def describe(self) -> str:
         terms = ", ".join(self.terms) or "none"
-        return f"{self.name}: reference {self.reference}; terms {terms}; sharing {self.sharing}"
+        robots = "any robot" if self.robots is None else ", ".join(self.robots)
+        return f"{self.name}: reference {self.reference}; terms {terms}; sharing {self.sharing}; for {robots}"
+
+    def check_robot(self, robot) -> None:
+        """Raise ValueError, naming the modes that would do, when ``robot`` is not one it is for."""
+        if self.robots is not None and robot.name not in self.robots:
+            raise ValueError(f"mode {self.task}/{self.name} is for {', '.join(self.robots)}, not {robot.name}")
 
 
 class QP:
@@ -74,3 +83,6 @@ class UserAlone:
 
     def __call__(self, tick) -> Shared:
         return Shared(tick.v_op, np.zeros_like(tick.v_op))
+
+
+ANY_ROBOT = None  # Mode.robots of a mode written for any robot model

@@ -114,7 +114,7 @@ class QPInterval(_Corridor):
         diag = {"h_xf": h[0], "h_theta_m": h[1], "visibility": seen}
         lower, upper = safe_bounds(f, seen, a)
         result = qp_interval(tick.v_op, J, f.as_array(), lower, upper, a.interval_gain, *tick.box,
-                             np.array(a.metric), c.solver, self.qp.warm)
+                             np.array(a.metric), c.solver, self.qp.warm, tick.coupled)
         u = self.qp.take(result, diag)
         return _qp_shared(u, result, tick.v_op, 1.0, diag)
 
@@ -136,7 +136,7 @@ class Guideline(_Corridor):
         omega = corridor_omega(f, c, self.theta_m_star, float(v_op[0]))
         A = weigh(tick.obs.confidence, danger_assistance(walls.clearance, *c.wall_danger)) * seen
         result = guideline.qp_guideline([walls.task], [keep.task], v_op, np.array([v_op[0], omega]), A, *tick.box,
-                                        np.array(a.metric), c.solver, self.qp.warm)
+                                        np.array(a.metric), c.solver, self.qp.warm, tick.coupled)
         u = self.qp.take(result, diag)
         diag.update({"clearance_model": walls.clearance, "omega_r": omega, "alpha_v": A[0], "alpha_omega": A[1]})
         return Shared(u, A, float(A[1]), result.levels, diag)

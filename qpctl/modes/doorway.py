@@ -78,7 +78,7 @@ class QPDoorway(_Doorway):
         if aimed is None:
             return Shared(tick.v_op, ZERO)
         alpha, omega_r, diag = aimed
-        result = qp_doorway(tick.v_op, omega_r, alpha, *tick.box, self.config.solver, self.qp.warm)
+        result = qp_doorway(tick.v_op, omega_r, alpha, *tick.box, self.config.solver, self.qp.warm, tick.coupled)
         return Shared(self.qp.take(result, diag), doorway_weights(alpha), None, result.levels, diag)
 
 
@@ -97,7 +97,7 @@ class Guideline(_Doorway):
         posts = doorpost_rows(self.posts.points(), self.robot.footprint, c.wall_safe, c.wall_gamma)
         safety = [posts.task] if posts.task is not None else []
         result = guideline.qp_guideline(safety, [], tick.v_op, np.array([0.0, omega_r]), A, *tick.box, None,
-                                        c.solver, self.qp.warm)
+                                        c.solver, self.qp.warm, tick.coupled)
         diag["clearance_model"] = posts.clearance
         return Shared(self.qp.take(result, diag), A, None, result.levels, diag)
 

@@ -73,7 +73,7 @@ class Guideline(_Group):
         p_vel = None if people is None else tick.people[:, 2:4]
         _, walls = nearest_obstacles(footprint, self.laser.points, g.social.obstacle_reach)
         levels = group_qp_levels(u_r, people, p_vel, o_space, o_vel, g.social, obstacles=walls)
-        result = solve_hqp(levels, *tick.box, self.config.solver, warm=self.qp.warm)
+        result = solve_hqp(levels, *tick.box, self.config.solver, warm=self.qp.warm, coupled=tick.coupled)
         u = self.qp.take(result, diag)
         return Shared(u, (np.abs(u - u_r) > 1e-6).astype(float), None, result.levels, diag)
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..features.corridor import usable
+from ..robots.footprint import Footprint
 from ..mpc import Surroundings, corridor_frame, with_people
 from ..sharing import guideline
 from ..sharing.linear import danger_assistance, linear_blend, qp_linear
@@ -21,35 +22,48 @@ from ..checks import finite
 from ..terms.base import levels
 from ..terms.people import INTIMATE_ZONE, people_rows
 from ..terms.walls import walls_seen
-from .base import QP, Mode
-
-ZERO = np.zeros(2)
-
+from .base import ANY_ROBOT, QP, Mode
 
 class _Navigation:
+    """Any robot: A has one entry per command component, alpha_v of (7.9) on the robot's
+    translations and alpha_omega of (7.8) on the others (``RobotModel.translational``)."""
+
     uniform = False
 
     def __init__(self, config, robot) -> None:
         self.config, self.robot = config, robot
         self.qp = QP(config.solver)
         self.memories = ()
+        self.translational = tuple(bool(t) for t in robot.translational)
+        self.zero = np.zeros(robot.m)
+        self.bases = isinstance(robot.body, Footprint)  # walls and people are clearances of a footprint
 
     def __call__(self, tick) -> Shared:
         ref = tick.reference
         if ref is None:
             return self.alone(tick)
         c = self.config
-        A = ref.weigh(danger_assistance(tick.obs.danger_distance, c.danger_min, c.danger_max, self.uniform))
-        return self.share(tick, np.asarray(ref.v_r, dtype=float), A, {"alpha_v": A[0], "alpha_omega": A[1]})
+        A = ref.weigh(danger_assistance(tick.obs.danger_distance, c.danger_min, c.danger_max, self.uniform,
+                                        translational=self.translational))
+        return self.share(tick, np.asarray(ref.v_r, dtype=float), A, self.diagnostics(A))
+
+    def diagnostics(self, A) -> dict[str, float]:
+        kinds = self.translational
+        out = {}
+        if True in kinds:
+            out["alpha_v"] = float(A[kinds.index(True)])
+        if False in kinds:
+            out["alpha_omega"] = float(A[kinds.index(False)])
+        return out
 
     def alone(self, tick) -> Shared:
-        return Shared(tick.v_op, ZERO)
+        return Shared(tick.v_op, self.zero)
 
 
 class Autonomous(_Navigation):
     def __call__(self, tick) -> Shared:
         ref = tick.reference
-        return self.alone(tick) if ref is None else Shared(np.asarray(ref.v_r, dtype=float), np.ones(2))
+        return self.alone(tick) if ref is None else Shared(np.asarray(ref.v_r, dtype=float), np.ones(self.robot.m))
 
 
 class Linear(_Navigation):
@@ -69,26 +83,31 @@ class QPLinear(_Navigation):
     """``qp_linear``: (7.7) as one QP level."""
 
     def share(self, tick, v_r, A, diag) -> Shared:
-        result = qp_linear(tick.v_op, v_r, A, *tick.box, self.config.solver, self.qp.warm)
+        result = qp_linear(tick.v_op, v_r, A, *tick.box, self.config.solver, self.qp.warm, tick.coupled)
         return Shared(self.qp.take(result, diag), A, None, result.levels, diag)
 
 
 class Guideline(_Navigation):
-    """``qp``: barriers on what the chair perceives (the corridor walls from the features when
-    they are seen, the intimate zone of each person the laser reports), then (7.7)."""
+    """``qp``: barriers on what a base perceives (the corridor walls from the features when
+    they are seen, the intimate zone of each person the laser reports), then (7.7). A robot
+    without a footprint (an arm) has no such terms: (7.7) under level 0 alone."""
 
     def share(self, tick, v_r, A, diag) -> Shared:
         c = self.config
-        rows = [walls_seen(tick.obs.corridor, c.corridor_mount, self.robot.footprint, c.corridor_assist.width,
-                           c.wall_safe, c.wall_gamma),
-                people_rows(tick.people, self.robot.footprint, c.wall_gamma)]
-        safety, _ = levels(rows)
-        result = guideline.qp_guideline(safety, [], tick.v_op, v_r, A, *tick.box, None, c.solver, self.qp.warm)
+        safety = []
+        if self.bases:
+            body, planar = self.robot.body, tick.planar
+            safety, _ = levels([
+                walls_seen(tick.obs.corridor, c.corridor_mount, body, c.corridor_assist.width, c.wall_safe,
+                           c.wall_gamma, planar),
+                people_rows(tick.people, body, c.wall_gamma, planar)])
+        result = guideline.qp_guideline(safety, [], tick.v_op, v_r, A, *tick.box, None, c.solver, self.qp.warm,
+                                        tick.coupled)
         return Shared(self.qp.take(result, diag), A, None, result.levels, diag)
 
     def alone(self, tick) -> Shared:
         # no reference: the user's command, still under the barriers
-        return self.share(tick, tick.v_op, ZERO, {})
+        return self.share(tick, tick.v_op, self.zero, {})
 
 
 class RecedingNavigation(_Navigation):
@@ -109,16 +128,16 @@ class RecedingNavigation(_Navigation):
         return self.receding(tick, x0, env, v_r, A, diag)
 
     def alone(self, tick) -> Shared:
-        return self.share(tick, tick.v_op, ZERO, {})
+        return self.share(tick, tick.v_op, self.zero, {})
 
 
 TASK = "navigation"
 _REF = "observation or given source"
 MODES = (
-    Mode(TASK, "autonomous", _REF, (), "the reference alone", Autonomous, True),
-    Mode(TASK, "analytic", _REF, (), "linear (7.7)", Linear, True),
-    Mode(TASK, "analytic_uniform", _REF, (), "linear (7.7), alpha_v = alpha_omega", Uniform, True),
-    Mode(TASK, "qp", _REF, ("walls (features)", "people"), "chapter 8 order", Guideline, True),
-    Mode(TASK, "qp_linear", _REF, (), "qp_linear (7.7)", QPLinear, True),
+    Mode(TASK, "autonomous", _REF, (), "the reference alone", Autonomous, True, ANY_ROBOT),
+    Mode(TASK, "analytic", _REF, (), "linear (7.7)", Linear, True, ANY_ROBOT),
+    Mode(TASK, "analytic_uniform", _REF, (), "linear (7.7), alpha_v = alpha_omega", Uniform, True, ANY_ROBOT),
+    Mode(TASK, "qp", _REF, ("walls (features)", "people"), "chapter 8 order", Guideline, True, ANY_ROBOT),
+    Mode(TASK, "qp_linear", _REF, (), "qp_linear (7.7)", QPLinear, True, ANY_ROBOT),
     Mode(TASK, "qp_mpc", _REF, ("walls (features)", "people"), "receding horizon (7.7)", RecedingNavigation, True),
 )

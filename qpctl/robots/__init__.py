@@ -5,7 +5,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from .base import Level0, RobotModel
+from .base import Level0, RobotModel, planar_twist
+from .footprint import Footprint
+from .limits import Limits
 from .bicycle import Bicycle
 from .omnidirectional import Omnidirectional
 from .planar_arm import LinkCapsules, PlanarArm
@@ -24,5 +26,5 @@ def make_robot(name: str, **params: Any) -> RobotModel:
     return cls(**params)
 
 
-__all__ = ["ROBOTS", "Bicycle", "Level0", "LinkCapsules", "Omnidirectional", "PlanarArm", "RobotModel", "Unicycle",
-           "make_robot"]
+__all__ = ["ROBOTS", "Bicycle", "Footprint", "Level0", "Limits", "LinkCapsules", "Omnidirectional", "PlanarArm", "RobotModel", "Unicycle",
+           "make_robot", "planar_twist"]

@@ -16,6 +16,8 @@ import numpy as np
 import quadprog
 from numpy.typing import ArrayLike, NDArray
 
+from .limits import Limits
+
 Array = NDArray[np.float64]
 
 # gaps this small between the ends of an interval are rounding, not emptiness: the braking
@@ -82,10 +84,22 @@ class RobotModel(Protocol):
     """
 
     name: str
+    limits: Limits  # the velocity box and the rate bound du_max of every component
+    # which components are translations (the (7.9) assistance alpha_v applies to them, the
+    # (7.8) alpha_omega to the others)
+    translational: tuple[bool, ...]
+    # level 0 depends on the state (joint or steering positions): the controller then needs
+    # ``Observation.state`` every tick
+    needs_state: bool
 
     @property
     def m(self) -> int:
         """Control dimension."""
+        ...
+
+    @property
+    def state_size(self) -> int:
+        """The size of ``state``."""
         ...
 
     @property
@@ -124,7 +138,7 @@ def box_level0(u_prev: Array, step: Array, *tiers: tuple[Array, Array]) -> Level
     component collapses to the point of the set nearest the tier (its end on the tier's
     side), i.e. it moves from u_prev toward the tier as fast as the rate limit allows, and the
     later tiers are then ignored for it. With the velocity box as the only tier this is
-    exactly :meth:`qpctl.robot.Limits.level0_box`. A robot whose own bounds always contain
+    exactly :meth:`qpctl.robots.Limits.level0_box`. A robot whose own bounds always contain
     rest, used at a fixed dt, never reaches the fallback from a command of the previous level 0
     (the braking bounds of :mod:`qpctl.robots.braking` are built so).
     """
@@ -214,3 +228,13 @@ def check_rest_allowed(name: str, u_min: Array, u_max: Array) -> None:
     the braking bounds are invariant only then."""
     if not (np.all(u_min <= 0.0) and np.all(u_max >= 0.0)):
         raise ValueError(f"{name}: the velocity bounds must contain 0 (rest)")
+
+
+# the rows of a 6-vector twist that a planar body moves along: (vx, vy, omega)
+PLANAR = [0, 1, 5]
+
+
+def planar_twist(robot: RobotModel, state: ArrayLike | None) -> Array:
+    """3 x m: u -> the planar body twist (vx, vy, omega) in the robot frame, the rows of
+    :meth:`RobotModel.twist` that clearances and feature Jacobians of a base use."""
+    return robot.twist(state)[PLANAR]

@@ -10,7 +10,8 @@ from numpy.typing import ArrayLike
 
 from ..checks import positive
 from ..frames import wrap_angle
-from ..robot import Footprint, Limits
+from .footprint import Footprint
+from .limits import Limits
 from .base import Array, Level0, box_level0, check_rest_allowed
 from .braking import braking_bounds
 from .joystick import scaled_axes
@@ -65,6 +66,10 @@ class Bicycle:
     a_lat: float = 1.5
     footprint: Footprint = field(default_factory=_bicycle_footprint)
     name: ClassVar[str] = "bicycle"
+    # the steering rate turns the wheels, not the body: (7.8)'s alpha_omega, as a turn rate
+    translational: ClassVar[tuple[bool, ...]] = (True, False)
+    needs_state: ClassVar[bool] = True  # the steering angle bounds v and r
+    state_size: ClassVar[int] = 4
 
     def __post_init__(self) -> None:
         if self.limits.u_min.shape != (2,):

@@ -9,7 +9,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..frames import wrap_angle
-from ..robot import Footprint, Limits
+from .footprint import Footprint
+from .limits import Limits
 from .base import Array, Level0, box_level0, check_rest_allowed
 from .joystick import axes_of, to_box
 
@@ -28,7 +29,7 @@ class Omnidirectional:
     """A base that moves along any body twist (vx, vy, omega): q_dot = R(theta) u, with R the
     planar rotation of (vx, vy) and omega passed through (the holonomic sibling of (1.1)).
 
-    Level 0 is the box of ``limits``, with :meth:`qpctl.robot.Limits.level0_box`'s rule.
+    Level 0 is the box of ``limits``, with :meth:`qpctl.robots.Limits.level0_box`'s rule.
 
     Joystick (8.5.1): with ``turn_axis`` "omega" (the default) forward -> vx, turn -> omega,
     vy = 0: the wheelchair's own mapping, so a user (and every simulated user model, whose
@@ -41,6 +42,9 @@ class Omnidirectional:
     footprint: Footprint = field(default_factory=_omni_footprint)
     turn_axis: str = "omega"
     name: ClassVar[str] = "omnidirectional"
+    translational: ClassVar[tuple[bool, ...]] = (True, True, False)
+    needs_state: ClassVar[bool] = False
+    state_size: ClassVar[int] = 3
 
     def __post_init__(self) -> None:
         if self.limits.u_min.shape != (3,):

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..checks import positive
-from ..robot import Limits
+from .limits import Limits
 from .base import Array, Level0, box_level0, check_rest_allowed
 from .braking import braking_bounds
 from .joystick import axes_of, scale_into_box
@@ -68,6 +68,7 @@ class PlanarArm:
     ee_speed: float = 0.2
     damping: float = 0.05
     name: ClassVar[str] = "planar_arm"
+    needs_state: ClassVar[bool] = True  # the joint positions bound the joint velocities
 
     def __post_init__(self) -> None:
         for key in ("lengths", "q_min", "q_max"):
@@ -85,6 +86,15 @@ class PlanarArm:
     @property
     def m(self) -> int:
         return self.lengths.size
+
+    @property
+    def state_size(self) -> int:
+        return self.lengths.size
+
+    @property
+    def translational(self) -> tuple[bool, ...]:
+        """Every joint is a rotation: the (7.8) assistance, alike for all."""
+        return (False,) * self.m
 
     @property
     def body(self) -> LinkCapsules:

@@ -10,7 +10,8 @@ from numpy.typing import ArrayLike
 
 from ..checks import positive
 from ..frames import ROBOT_JACOBIAN, wrap_angle
-from ..robot import Footprint, Limits
+from .footprint import Footprint
+from .limits import Limits
 from .base import Array, Level0, box_level0, check_rest_allowed, with_rows
 from .joystick import scale_into_rows, scaled_axes
 
@@ -24,7 +25,7 @@ def _wheelchair_limits() -> Limits:
 class Unicycle:
     """Unicycle of (1.1): q_dot = G(q) u, G = [[cos theta, 0], [sin theta, 0], [0, 1]].
 
-    Level 0 is the box of ``limits`` (:meth:`qpctl.robot.Limits.level0_box`, the same rule)
+    Level 0 is the box of ``limits`` (:meth:`qpctl.robots.Limits.level0_box`, the same rule)
     and, for a differential drive with ``track`` b (m between the wheels) and ``wheel_speed``
     v_w (m/s), the coupled rows |v +- b omega / 2| <= v_w: each wheel's own speed bound, which
     the box alone over-approximates (full speed and full turn at once is not possible).
@@ -39,6 +40,9 @@ class Unicycle:
     track: float | None = None
     wheel_speed: float | None = None
     name: ClassVar[str] = "unicycle"
+    translational: ClassVar[tuple[bool, ...]] = (True, False)
+    needs_state: ClassVar[bool] = False
+    state_size: ClassVar[int] = 3
 
     def __post_init__(self) -> None:
         if self.limits.u_min.shape != (2,):
@@ -78,6 +82,16 @@ class Unicycle:
     def twist(self, state: ArrayLike) -> Array:
         """(6.7): u = (v, omega) -> (v, 0, 0, 0, 0, omega) in the robot frame."""
         return ROBOT_JACOBIAN.copy()
+
+    @staticmethod
+    def G(state: ArrayLike) -> Array:
+        """The input matrix of (1.1)."""
+        c, s = np.cos(state[2]), np.sin(state[2])
+        return np.array([[c, 0.0], [s, 0.0], [0.0, 1.0]])
+
+    def state_derivative(self, state: ArrayLike, u: ArrayLike) -> Array:
+        """(1.2): q_dot = G(q) u."""
+        return self.G(state) @ np.asarray(u, dtype=float)
 
     def integrate(self, state: ArrayLike, u: ArrayLike, dt: float) -> Array:
         """Exact integration of (1.2) for u held over dt (an arc, or a line).

@@ -54,7 +54,7 @@ def doorway_blend(v_op: Array, omega_r: float, alpha: float) -> Array:
 
 
 def qp_doorway(v_op: Array, omega_r: float, alpha: float, lo: Array, hi: Array, solver: str = DEFAULT_SOLVER,
-               warm=()) -> HQPResult:
+               warm=(), coupled=None) -> HQPResult:
     """(4.13) as (7.7)'s QP: v_r = (0, omega_r) with A = diag(1 - exp(-alpha), alpha) gives
     v = exp(-alpha) v_op and omega = (1 - alpha) omega_op + alpha omega_r away from the bounds."""
-    return qp_linear(v_op, np.array([0.0, omega_r]), doorway_weights(alpha), lo, hi, solver, warm)
+    return qp_linear(v_op, np.array([0.0, omega_r]), doorway_weights(alpha), lo, hi, solver, warm, coupled)

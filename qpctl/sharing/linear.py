@@ -20,8 +20,14 @@ Array = NDArray[np.float64]
 _ZERO_WEIGHT = 1e-12
 
 
-def danger_assistance(d: float, d_min: float, d_max: float, uniform: bool = False, confidence: float = 1.0) -> Array:
-    """diag(A) = (alpha_v, alpha_omega) from the distance to danger d, (7.8)-(7.9).
+UNICYCLE = (True, False)  # which of (v, omega) is a translation
+
+
+def danger_assistance(d: float, d_min: float, d_max: float, uniform: bool = False, confidence: float = 1.0,
+                      translational=UNICYCLE) -> Array:
+    """diag(A) from the distance to danger d, (7.8)-(7.9): alpha_v of (7.9) on the components
+    that are translations (``translational``, one flag per command component: the robot's),
+    alpha_omega of (7.8) on the others; (alpha_v, alpha_omega) for the unicycle.
 
     ``uniform`` gives alpha_v = alpha_omega (the comparison of 7.3.1); ``confidence`` is P_g of
     7.2.3, which scales A so that the robot assists only when it trusts the predicted goal (the
@@ -29,7 +35,7 @@ def danger_assistance(d: float, d_min: float, d_max: float, uniform: bool = Fals
     """
     a_w = float(danger_activation(d, d_min, d_max))
     a_v = a_w if uniform else float(translational_assistance(a_w))
-    return min(max(float(confidence), 0.0), 1.0) * np.array([a_v, a_w])
+    return min(max(float(confidence), 0.0), 1.0) * np.where(translational, a_v, a_w)
 
 
 def linear_blend(v_op: Array, v_r: Array, A: Array) -> Array:
@@ -67,7 +73,8 @@ def blend_tasks(v_op: Array, v_r: Array, A: Array, metric: Array | None = None) 
 
 
 def qp_linear(v_op: Array, v_r: Array, A: Array, lo: Array, hi: Array, solver: str = DEFAULT_SOLVER,
-              warm=()) -> HQPResult:
-    """(7.7) as one level: min ||u - v_op||^2_(I - A) + ||u - v_r||^2_A under level 0, whose
-    unconstrained optimum is exactly (I - A) v_op + A v_r."""
-    return solve_hqp([blend_tasks(v_op, v_r, A)], lo, hi, solver, warm=warm)
+              warm=(), coupled=None) -> HQPResult:
+    """(7.7) as one level: min ||u - v_op||^2_(I - A) + ||u - v_r||^2_A under level 0 (the box
+    and the robot's ``coupled`` rows (G, h), when it has them), whose unconstrained optimum is
+    exactly (I - A) v_op + A v_r, for any number of command components."""
+    return solve_hqp([blend_tasks(v_op, v_r, A)], lo, hi, solver, warm=warm, coupled=coupled)

@@ -7,7 +7,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..clearance import disc_clearance
-from ..robot import Footprint
+from ..robots import Footprint
 from ..task import barrier_constraint
 from .base import SAFETY, Rows
 

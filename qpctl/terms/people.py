@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..clearance import disc_clearance
+from ..clearance import UNICYCLE_PLANAR, disc_clearance
 from ..laws import social_constraint
-from ..robot import Footprint
+from ..robots import Footprint
 from .base import SAFETY, Rows
 
 Array = NDArray[np.float64]
@@ -15,11 +15,12 @@ Array = NDArray[np.float64]
 INTIMATE_ZONE = 0.45  # m, Hall's intimate distance (5.2)
 
 
-def people_rows(people: Array | None, footprint: Footprint, gamma: float) -> Rows:
-    """``people``: (n, 4) rows x, y, vx, vy in the robot frame, or None."""
+def people_rows(people: Array | None, footprint: Footprint, gamma: float, planar: Array = UNICYCLE_PLANAR) -> Rows:
+    """``people``: (n, 4) rows x, y, vx, vy in the robot frame, or None; ``planar``: the
+    robot's map from u to its body twist."""
     if people is None or not len(people):
         return Rows(None, SAFETY)
     people = np.asarray(people, dtype=float)
-    near = disc_clearance(footprint, people[:, :2], INTIMATE_ZONE)
+    near = disc_clearance(footprint, people[:, :2], INTIMATE_ZONE, planar)
     # a person walking toward the chair tightens the barrier by their approach speed
     return Rows(social_constraint("people", near, people[:, 2:4], 0.0, gamma), SAFETY, float(np.min(near.d)))

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..clearance import WallClearance, wall_clearance, wall_clearance_at
+from ..clearance import UNICYCLE_PLANAR, WallClearance, wall_clearance, wall_clearance_at
 from ..features.corridor import CorridorFeatures, usable
 from ..frames import Mount
-from ..robot import Footprint
+from ..robots import Footprint
 from ..task import barrier_constraint
 from .base import SAFETY, Rows
 
@@ -26,8 +26,9 @@ def walls_at_pose(pose: Array, footprint: Footprint, width: float, d_safe: float
 
 
 def walls_seen(f: CorridorFeatures | None, mount: Mount, footprint: Footprint, width: float, d_safe: float,
-               gamma: float) -> Rows:
-    """From this tick's features; no rows when they are not usable."""
+               gamma: float, planar: Array = UNICYCLE_PLANAR) -> Rows:
+    """From this tick's features; no rows when they are not usable (``planar``: the robot's
+    map from u to its body twist)."""
     if not usable(f):
         return Rows(None, SAFETY)
-    return wall_rows(wall_clearance(f, mount, footprint, width), d_safe, gamma)
+    return wall_rows(wall_clearance(f, mount, footprint, width, planar), d_safe, gamma)

@@ -1,0 +1,86 @@
+"""Benchmark (not a test): SharedController.step of a git revision and of the working tree, in
+one run, on the same replayed observations. Prints one JSON object.
+
+    OPENBLAS_NUM_THREADS=1 python bench/ticks_before_after.py [REV] [--rounds 5]
+
+REV (default HEAD) is checked out into a temporary worktree. Each round runs one timing process
+per tree and task x mode, old and new alternating, so that a load that comes and goes falls on
+both alike; a figure is the median over every step of every round. ``ratio_to_analytic``: each
+mode's median over the analytic mode's of the same task and tree (issue bound: the corridor
+qp-mode tick at most 2.0 times the analytic tick); ``new_over_old``: the new tree's median over
+the old one's for the same mode (not slower: at most 1, within the noise the rounds show).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+# the replayed runs of each task (real users' traces replayed, bench/replay.py), and the modes timed
+CASES = {
+    "corridor_following": (("assisted_corridor_drift", "assisted_corridor_jerky"),
+                           ("analytic", "qp", "qp_projection", "qp_interval")),
+    "navigation": (("navigation_weak_right",), ("analytic", "qp_linear", "qp")),
+}
+REPEATS = 3
+
+TIMER = r"""
+import json, sys
+from dataclasses import replace
+import numpy as np
+sys.path.insert(0, "bench")
+from replay import observations, step_times
+task, mode, repeats, scenarios = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4:]
+setup, obs = observations(*scenarios)
+us = step_times(replace(setup.controller, mode=mode), setup.robot, obs, repeats)
+print(json.dumps([float(x) for x in us]))
+"""
+
+
+def _time(tree: Path, task: str, mode: str, scenarios) -> list[float]:
+    out = subprocess.run([sys.executable, "-c", TIMER, task, mode, str(REPEATS), *scenarios], cwd=tree,
+                         capture_output=True, text=True, check=True, env={"OPENBLAS_NUM_THREADS": "1",
+                                                                           "PYTHONPATH": str(tree),
+                                                                           "PATH": "/usr/bin:/bin"})
+    return json.loads(out.stdout)
+
+
+def main() -> None:
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    rev = args[0] if args else "HEAD"
+    rounds = int(sys.argv[sys.argv.index("--rounds") + 1]) if "--rounds" in sys.argv else 5
+    with tempfile.TemporaryDirectory() as tmp:
+        old = Path(tmp) / "old"
+        subprocess.run(["git", "worktree", "add", "--detach", str(old), rev], cwd=REPO, check=True,
+                       capture_output=True)
+        try:
+            times = {tree: {(task, mode): [] for task, (_, modes) in CASES.items() for mode in modes}
+                     for tree in ("old", "new")}
+            for _ in range(rounds):
+                for task, (scenarios, modes) in CASES.items():
+                    for mode in modes:
+                        for tree, path in (("old", old), ("new", REPO)):
+                            times[tree][(task, mode)] += _time(path, task, mode, scenarios)
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(old)], cwd=REPO, check=False)
+    result = {"benchmark": "ticks_before_after", "rev": rev, "rounds": rounds}
+    for task, (_, modes) in CASES.items():
+        entry = {}
+        for mode in modes:
+            med = {tree: float(np.median(times[tree][(task, mode)])) for tree in ("old", "new")}
+            base = {tree: float(np.median(times[tree][(task, "analytic")])) for tree in ("old", "new")}
+            entry[mode] = {"old_median_us": round(med["old"], 1), "new_median_us": round(med["new"], 1),
+                           "new_over_old": round(med["new"] / med["old"], 3),
+                           "ratio_to_analytic": {t: round(med[t] / base[t], 3) for t in ("old", "new")}}
+        result[task] = entry
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
