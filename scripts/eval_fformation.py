@@ -92,7 +92,11 @@ class DataError(Exception):
 
 
 def load_cocktail_party(root: Path = DATA / "cocktailparty_gcff") -> list[Frame]:
-    """The 320 GT frames of Cocktail Party (head orientation; cm converted to m)."""
+    """The 320 GT frames of Cocktail Party (head orientation; cm converted to m).
+
+    Read from cocktailparty_gt_frames.csv, whose groups are groundtruth.mat's GTgroups
+    restricted to the people tracked in the frame (tests/test_fformation_data.py checks it).
+    """
     path = root / "cocktailparty_gt_frames.csv"
     try:
         return _cocktail_frames(list(csv.DictReader(path.open())))
@@ -101,6 +105,9 @@ def load_cocktail_party(root: Path = DATA / "cocktailparty_gcff") -> list[Frame]
 
 
 def _cocktail_frames(rows: list[dict[str, str]]) -> list[Frame]:
+    """Frames from the CSV rows. ``group_id`` is the index of the person's group in the frame
+    (0, 1, ...) or -1 for a person in no group: each -1 row is a singleton of its own, never
+    a group with the other -1 rows of its frame (groundtruth.mat has no such groups)."""
     frames: dict[int, list[dict[str, str]]] = {}
     for r in rows:
         frames.setdefault(int(r["gt_index"]), []).append(r)
@@ -117,11 +124,17 @@ def _cocktail_frames(rows: list[dict[str, str]]) -> list[Frame]:
             for r in rs
         )
         groups: dict[int, set[int]] = {}
+        alone: list[frozenset[int]] = []
         for r in rs:
-            groups.setdefault(int(r["group_id"]), set()).add(int(r["person_id"]))
-        out.append(
-            Frame(int(rs[0]["timestamp_us"]) * 1e-6, people, tuple(map(frozenset, groups.values())))
-        )
+            gid, pid = int(r["group_id"]), int(r["person_id"])
+            if gid == -1:
+                alone.append(frozenset((pid,)))
+            elif gid >= 0:
+                groups.setdefault(gid, set()).add(pid)
+            else:
+                raise ValueError(f"frame {k}: group_id {gid} (expected -1 or an index >= 0)")
+        truth = tuple(map(frozenset, groups.values())) + tuple(alone)
+        out.append(Frame(int(rs[0]["timestamp_us"]) * 1e-6, people, truth))
     return out
 
 

@@ -273,14 +273,14 @@ def test_eval_script_exits_2_on_missing_data(tmp_path, capsys):
 
 
 # Measured on the first 30 annotated frames of Cocktail Party (scripts/eval_fformation.py's
-# loader and TUNED["cocktail_party"], found on the first 64 frames): F1 = 0.850 (P 0.867,
-# R 0.833). One frame moves the mean P or R by up to 1/30 = 0.033, so the bound 0.80 allows
-# about two frames' worth of new errors, and still lies above what the trivial detectors
-# score on the same frames: everyone in one group 0.646, nobody grouped 0.0 (GCFF's energy,
+# loader and TUNED["cocktail_party"], found on the first 64 frames): F1 = 0.842 (P 0.833,
+# R 0.850). One frame moves the mean P or R by up to 1/30 = 0.033, so the bound 0.80 allows
+# over one frame's worth of new errors, and still lies above what the trivial detectors
+# score on the same frames: everyone in one group 0.665, nobody grouped 0.0 (GCFF's energy,
 # tuned on the same 64 frames, scores 0.775 there).
 COCKTAIL_30_BOUND = 0.80
-# ... and it must beat "everyone in one group" (which scores 0.646 because the six guests
-# often stand in a single circle) by a clear margin: measured 0.20.
+# ... and it must beat "everyone in one group" (which scores 0.665 because the six guests
+# often stand in a single circle) by a clear margin: measured 0.18.
 COCKTAIL_30_GAIN = 0.15
 
 
