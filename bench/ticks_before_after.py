@@ -35,13 +35,24 @@ import json, sys
 from dataclasses import replace
 import numpy as np
 sys.path.insert(0, "bench")
-from replay import observations, step_times
+from replay import step_times
+from sim.config import CONFIGS, load_scenario
+from sim.runner import observe, prepare, simulate
+from sim.users import IdealUser
 task, mode, repeats, scenarios = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4:]
-setup, obs = observations(*scenarios)
+obs, setup = [], None
+for name in scenarios:  # each tree simulates the same scenarios and replays what its users did
+    scn, base = load_scenario(CONFIGS / "scenarios" / f"{name}.yaml")
+    setup = prepare(scn, base)
+    r = simulate(setup).rows
+    goal = np.array(scn.user.goal if scn.user.goal is not None else (setup.world.length - 2.0, 0.0))
+    route = IdealUser(goal=goal) if task == "navigation" else None  # the v_r of (7.7), as in a run
+    shift = obs[-1].t + scn.dt if obs else 0.0
+    obs += [observe(setup, t + shift, np.array([x, y, th]), np.array([v, w]), route)
+            for t, x, y, th, v, w in zip(r["t"], r["x"], r["y"], r["theta"], r["v_op_raw"], r["omega_op_raw"])]
 us = step_times(replace(setup.controller, mode=mode), setup.robot, obs, repeats)
 print(json.dumps([float(x) for x in us]))
 """
-
 
 def _time(tree: Path, task: str, mode: str, scenarios) -> list[float]:
     out = subprocess.run([sys.executable, "-c", TIMER, task, mode, str(REPEATS), *scenarios], cwd=tree,

@@ -46,7 +46,7 @@ from qpctl.laws import (
     SocialConstraintParams,
 )
 from qpctl.mpc import MPC_SOLVERS, MPCParams
-from qpctl.robots import Footprint, Limits, Unicycle
+from qpctl.robots import Footprint, Limits, Omnidirectional, Unicycle
 
 from .geometry import footprint_world, polygon_point_distance, polygon_segment_distance
 
@@ -125,16 +125,32 @@ class WorldSpec(Strict):
 
 
 class LimitsSpec(Strict):
+    """Bounds of the command: v (forward, vx), omega, and for an omnidirectional base vy
+    (sideways; omitted: that model's own default), with their rate bounds."""
+
     v: tuple[float, float] = (-0.3, 1.0)
     omega: tuple[float, float] = (-1.0, 1.0)
     dv: float = Field(0.6, gt=0)
     domega: float = Field(2.0, gt=0)
+    vy: tuple[float, float] | None = None
+    dvy: float | None = Field(None, gt=0)
 
     @model_validator(mode="after")
     def _ordered(self) -> "LimitsSpec":
-        if self.v[0] > self.v[1] or self.omega[0] > self.omega[1]:
+        if self.v[0] > self.v[1] or self.omega[0] > self.omega[1] or (self.vy is not None and self.vy[0] > self.vy[1]):
             raise ValueError("lower bound above upper bound")
         return self
+
+    def limits(self, model: str) -> Limits:
+        """The command bounds of ``model``: (v, omega), or (vx, vy, omega) for the omnidirectional base."""
+        if model == "unicycle":
+            return Limits(u_min=np.array([self.v[0], self.omega[0]]), u_max=np.array([self.v[1], self.omega[1]]),
+                          du_max=np.array([self.dv, self.domega]))
+        own = Omnidirectional().limits
+        vy = self.vy if self.vy is not None else (own.u_min[1], own.u_max[1])
+        dvy = self.dvy if self.dvy is not None else own.du_max[1]
+        return Limits(u_min=np.array([self.v[0], vy[0], self.omega[0]]), u_max=np.array([self.v[1], vy[1], self.omega[1]]),
+                      du_max=np.array([self.dv, dvy, self.domega]))
 
 
 class FootprintSpec(Strict):
@@ -176,8 +192,13 @@ class CalibrationError(Strict):
 CAMERA_ROLES = ("corridor", "door_right", "door_left")
 
 
+# the models of qpctl.robots a floor-plan world can carry: bases whose state is the pose (the
+# bicycle's steering angle and an arm's joints have no place in it yet)
+BASE_MODELS = ("unicycle", "omnidirectional")
+
+
 class RobotSpec(Strict):
-    model: Literal["unicycle"] = "unicycle"
+    model: Literal[BASE_MODELS] = "unicycle"
     config: str = "configs/robots/wheelchair.yaml"
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     limits: LimitsSpec | None = None
@@ -313,6 +334,7 @@ class ControllerSpec(Strict):
 
     joystick_timeout: float = Field(_default(_CC, "joystick_timeout"), gt=0)
     fade_time: float = Field(_default(_CC, "fade_time"), gt=0)
+    reference_max_age: float = Field(_default(_CC, "reference_max_age"), gt=0)
     v_star: float = _default(_CC, "v_star")
     printed_laws: bool = _default(_CC, "printed_laws")
     theta_m_star: float | None = _default(_CC, "theta_m_star")  # None: from the camera's extrinsics
@@ -420,7 +442,7 @@ def _build(factory, data: dict, what: str):
         raise ConfigError(f"{what}: {exc}") from None
 
 
-def load_robot(spec: RobotSpec, base: Path) -> tuple[Unicycle, dict[str, Mount], dict[str, Mount]]:
+def load_robot(spec: RobotSpec, base: Path) -> tuple[Unicycle | Omnidirectional, dict[str, Mount], dict[str, Mount]]:
     """The true robot, its true cameras by role, and the controller's models of them."""
     rpath = _resolve(spec.config, base)
     rdata = _read_yaml(rpath, "robot config")
@@ -443,12 +465,9 @@ def load_robot(spec: RobotSpec, base: Path) -> tuple[Unicycle, dict[str, Mount],
         role: cams[role].with_errors(e.l, e.w, e.h, e.theta) if (e := spec.calibration_error.get(role)) else cams[role]
         for role in CAMERA_ROLES
     }
-    lim = Limits(
-        u_min=np.array([limits.v[0], limits.omega[0]]),
-        u_max=np.array([limits.v[1], limits.omega[1]]),
-        du_max=np.array([limits.dv, limits.domega]),
-    )
-    return Unicycle(limits=lim, footprint=Footprint(foot.length, foot.width, foot.axle_from_rear)), cams, models
+    footprint = Footprint(foot.length, foot.width, foot.axle_from_rear)
+    cls = Unicycle if spec.model == "unicycle" else Omnidirectional
+    return cls(limits=limits.limits(spec.model), footprint=footprint), cams, models
 
 
 def check_start(scn: Scenario, footprint: Footprint, segments: np.ndarray) -> None:
@@ -528,7 +547,8 @@ def group_params(data: dict, laser: Mount) -> GroupJoiningParams:
     ), "controller.group_joining")
 
 
-def load_controller(scn: Scenario, base: Path, robot: Unicycle, models: dict[str, Mount]) -> ControllerConfig:
+def load_controller(scn: Scenario, base: Path, robot: Unicycle | Omnidirectional,
+                    models: dict[str, Mount]) -> ControllerConfig:
     """Controller parameters: configs/controllers/default.yaml, then the scenario's overrides,
     given to :meth:`ControllerConfig.for_robot` with the robot's footprint, the controller's
     camera models, the laser and the corridor width (which computes the rest)."""
@@ -565,6 +585,7 @@ def load_controller(scn: Scenario, base: Path, robot: Unicycle, models: dict[str
             dt=scn.dt,
             joystick_timeout=spec.joystick_timeout,
             fade_time=spec.fade_time,
+            reference_max_age=spec.reference_max_age,
             v_star=spec.v_star,
             printed_laws=spec.printed_laws,
             corridor_law=_build(CorridorLawGains, spec.corridor_law, "controller.corridor_law"),

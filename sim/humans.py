@@ -329,7 +329,7 @@ class GroupScene:
         m = social_measures(pose, self.footprint, self.crowd, self.personal, self._samples)
         target = self._meeting  # of this tick's observation, at the same pose
         f = group_features(pose, self.laser, self.crowd.groups[0].formation(), target)
-        m.update(t=t, x=pose[0], y=pose[1], v=u[0], omega=u[1], meeting_error=float(np.hypot(*(pose[:2] - target.pose[:2]))),
+        m.update(t=t, x=pose[0], y=pose[1], v=u[0], omega=u[-1], meeting_error=float(np.hypot(*(pose[:2] - target.pose[:2]))),
                  facing_error=float(abs(np.arctan2(f.x_h, f.z_h))), z_error=abs(f.z_h - f.z_star),
                  x_error=abs(f.x_h), l_error=abs(f.l_h - f.l_star), in_view=float(group is not None),
                  members_in_view=float(np.all(visible(pose, self.laser, np.inf, self.crowd.groups[0].members()[:, :2]))))

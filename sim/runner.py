@@ -19,7 +19,8 @@ from qpctl.controller import Command, ControllerConfig, Observation, SharedContr
 from qpctl.features.corridor import CorridorFeatures
 from qpctl.frames import Mount
 from qpctl.haptics import SpringJoystick
-from qpctl.robots import Unicycle
+from qpctl.modes import MODES
+from qpctl.robots import Omnidirectional, Unicycle
 
 from . import sensors
 from .config import (ConfigError, Scenario, check_start, load_controller, load_laser, load_robot, load_scenario, load_social,
@@ -33,7 +34,7 @@ from .world import Door, World
 Array = NDArray[np.float64]
 
 COLUMNS = (
-    "t,x,y,theta,v,omega,v_op,omega_op,v_op_raw,omega_op_raw,v_int,omega_int,alpha_v,alpha_omega,"
+    "t,x,y,theta,v,vy,omega,v_op,omega_op,v_op_raw,omega_op_raw,v_int,omega_int,alpha_v,alpha_omega,"
     "v_blend,omega_blend,x_f,theta_m,h_xf,h_theta_m,phi_d,phi_error,r,phi_star,alpha,alpha_I,alpha_L,"
     "circular,r_true,f_x,f_y,clearance,door_clearance,clamped,bound_violation,step_us,qp_us,faults"
 ).split(",")
@@ -48,7 +49,7 @@ GROUP_COLUMNS = (
 class Setup:
     scenario: Scenario
     world: World
-    robot: Unicycle
+    robot: Unicycle | Omnidirectional
     cameras: dict[str, Mount]
     models: dict[str, Mount]
     controller: ControllerConfig
@@ -74,6 +75,10 @@ def prepare(scn: Scenario, base: Path, mode: str | None = None, seed: int | None
         raise ConfigError(f"scenario {scn.name}: seed: must be a non-negative integer, got {scn.seed}")
     world = World.from_spec(scn.world)
     robot, cams, models = load_robot(scn.robot, base)
+    try:
+        MODES[(scn.task, scn.mode)].check_robot(robot)
+    except ValueError as exc:
+        raise ConfigError(f"scenario {scn.name}: robot.model: {exc}") from None
     check_start(scn, robot.footprint, world.segments)
     door = world.first_door_ahead(scn.robot.start[0]) if scn.task == "doorway_passing" else None
     ctrl = load_controller(scn, base, robot, models)
@@ -118,13 +123,22 @@ def clearances(setup: Setup, pose: Array) -> tuple[float, float]:
     return float(d), float(dd)
 
 
+def stick_command(robot, v: Array) -> Array:
+    """The robot's command for a simulated user's or the route follower's (forward, turn)
+    = (v, omega): itself for the unicycle; (v, 0, omega) for the omnidirectional base, whose
+    joystick map D gives forward to vx and turn to omega (qpctl.robots.Omnidirectional)."""
+    return v if robot.m == 2 else np.array([v[0], 0.0, v[1]])
+
+
 def observe(setup: Setup, t: float, pose: Array, v_op: Array, route=None) -> Observation:
     """What the controller receives: the true cameras' features (doorposts measured through
     the model's height) and, for navigation, the route follower's v_r and the distance to
-    danger (the footprint's clearance, as a laser would give it)."""
+    danger (the footprint's clearance, as a laser would give it). ``v_op`` is the user's
+    (forward, turn), given to the robot through :func:`stick_command`."""
     corridor: CorridorFeatures = sensors.corridor_features(pose, setup.cameras["corridor"], setup.world.width)
+    v_op = stick_command(setup.robot, v_op)
     if setup.scenario.task == "navigation":
-        v_r = route.intended(t, pose) if route is not None else None
+        v_r = stick_command(setup.robot, route.intended(t, pose)) if route is not None else None
         return Observation(t=t, v_op=v_op, joystick_t=t, corridor=corridor, v_r=v_r,
                            danger_distance=clearances(setup, pose)[0])
     posts = ()
@@ -189,7 +203,7 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
     pose = np.array(scn.robot.start, dtype=float)
     n = int(round(scn.duration / scn.dt))
     rows: dict[str, list] = {c: [] for c in COLUMNS}
-    u_prev = np.zeros(2)
+    u_prev = np.zeros(setup.robot.m)
     crossed = False
     stick = SpringJoystick(u_scale=setup.controller.force.u_scale)
     force = np.zeros(2)
@@ -214,8 +228,7 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
         t0 = time.perf_counter()
         cmd = ctrl.step(obs)
         step_us = (time.perf_counter() - t0) * 1e6
-        lo, hi = setup.robot.limits.level0_box(u_prev, scn.dt)
-        violation = bool(np.any(cmd.u < lo - 1e-9) or np.any(cmd.u > hi + 1e-9))
+        violation = not setup.robot.level0(pose, u_prev, scn.dt).contains(cmd.u, tol=1e-9)
         clear, door_clear = clearances(setup, pose)
         _record(rows, t, pose, obs, cmd, v_int, clear, door_clear, violation, step_us, _true_r(setup, pose))
         if scene is not None:
@@ -258,10 +271,11 @@ def _record(rows, t, pose, obs: Observation, cmd: Command, v_int, clear, door_cl
     f = obs.corridor
     d = cmd.diagnostics
     vals = dict(
-        t=t, x=pose[0], y=pose[1], theta=pose[2], v=cmd.u[0], omega=cmd.u[1], v_op=cmd.v_op[0],
-        omega_op=cmd.v_op[1], v_op_raw=obs.v_op[0], omega_op_raw=obs.v_op[1], v_int=v_int[0], omega_int=v_int[1],
-        alpha_v=cmd.assist[0],
-        alpha_omega=cmd.assist[1], v_blend=cmd.u_blend[0], omega_blend=cmd.u_blend[1],
+        # (v, omega) are the first and last components: (v, omega) or (vx, vy, omega)
+        t=t, x=pose[0], y=pose[1], theta=pose[2], v=cmd.u[0], vy=cmd.u[1] if cmd.u.size == 3 else 0.0, omega=cmd.u[-1],
+        v_op=cmd.v_op[0], omega_op=cmd.v_op[-1], v_op_raw=obs.v_op[0], omega_op_raw=obs.v_op[-1], v_int=v_int[0],
+        omega_int=v_int[1], alpha_v=cmd.assist[0], alpha_omega=cmd.assist[-1], v_blend=cmd.u_blend[0],
+        omega_blend=cmd.u_blend[-1],
         x_f=f.x_f if f is not None and f.valid else np.nan, theta_m=f.theta_m if f is not None and f.valid else np.nan,
         h_xf=d.get("h_xf", 0.0), h_theta_m=d.get("h_theta_m", 0.0), phi_d=d.get("phi_d", np.nan), phi_error=d.get("phi_error", np.nan),
         r=d.get("r", np.nan), phi_star=d.get("phi_star", np.nan), alpha=d.get("alpha", 0.0),

@@ -452,3 +452,46 @@ def test_perceive_camera_file_that_is_binary(tmp_path):
     cam = tmp_path / "camera.yaml"
     cam.write_bytes(bytes(range(256)))
     assert_user_error(invoke("perceive", tmp_path / "x.png", "--camera", cam), tmp_path, "camera.yaml", "not YAML text")
+
+
+# -- robot.model: the bases a floor-plan world carries ---------------------------------------------
+NAVIGATION = REPO / "configs" / "scenarios" / "navigation_weak_right.yaml"
+
+
+def _navigation(tmp_path: Path, model: str, mode: str = "qp", task: str = "navigation") -> Path:
+    data = yaml.safe_load(NAVIGATION.read_text())
+    data.update(duration=8.0, task=task, mode=mode)
+    data["robot"]["model"] = model
+    if task != "navigation":
+        data["user"] = {"model": "ideal"}
+    return write_scenario(tmp_path, data, f"{model}_{mode}.yaml")
+
+
+@pytest.mark.parametrize("mode", ["qp", "qp_linear"])
+def test_an_omnidirectional_base_drives_as_the_wheelchair_when_nobody_asks_for_vy(tmp_path, mode):
+    """The user and the route follower give (forward, turn), mapped by the base's D to
+    (vx, 0, omega); with no barrier asking to slide, its exact flow is the unicycle's arc, so
+    the whole run equals the wheelchair's, with a vy column of zeros."""
+    runs = {}
+    for model in ("unicycle", "omnidirectional"):
+        out = tmp_path / model
+        res = invoke("run", _navigation(tmp_path, model, mode), "--out", out, "--no-figure")
+        assert res.exit_code == 0, res.output
+        runs[model] = list(csv.DictReader((out / "trajectory.csv").read_text().splitlines()))
+        assert _strict_json((out / "result.json").read_text())["metrics"]["bound_violations"] == 0
+    uni, omni = runs["unicycle"], runs["omnidirectional"]
+    assert len(uni) == len(omni) and all(float(r["vy"]) == 0.0 for r in omni + uni)
+    for a, b in zip(uni, omni):
+        for key in ("x", "y", "theta", "v", "omega", "alpha_v", "alpha_omega"):
+            assert abs(float(a[key]) - float(b[key])) <= 1e-9, key
+
+
+def test_a_model_the_world_cannot_carry_is_one_line(tmp_path):
+    out = tmp_path / "out"
+    assert_user_error(invoke("run", _navigation(tmp_path, "planar_arm"), "--out", out), out, "robot", "model")
+
+
+def test_a_mode_written_for_the_wheelchair_refuses_another_base_in_one_line(tmp_path):
+    out = tmp_path / "out"
+    path = _navigation(tmp_path, "omnidirectional", "qp", task="corridor_following")
+    assert_user_error(invoke("run", path, "--out", out), out, "robot.model", "is for unicycle, not omnidirectional")

@@ -157,8 +157,8 @@ def test_controller_yaml_equals_the_dataclass_defaults():
     assert spec.corridor_assist.margins() == CorridorMargins()
     assert MPCParams(**spec.mpc.model_dump()) == MPCParams()
     assert Interval(**spec.corridor_assist.x_f.model_dump()) == CorridorAssist().x_f
-    for key in ("joystick_timeout", "fade_time", "v_star", "printed_laws", "fov_fade", "solver", "wall_safe",
-                "wall_gamma", "obstacle_memory", "wall_danger", "theta_m_star"):
+    for key in ("joystick_timeout", "fade_time", "reference_max_age", "v_star", "printed_laws", "fov_fade", "solver",
+                "wall_safe", "wall_gamma", "obstacle_memory", "wall_danger", "theta_m_star"):
         assert getattr(spec, key) == getattr(ControllerConfig, key), key
 
 

@@ -34,7 +34,11 @@ class _Navigation:
         self.config, self.robot = config, robot
         self.qp = QP(config.solver)
         self.memories = ()
-        self.translational = tuple(bool(t) for t in robot.translational)
+        kinds = tuple(bool(t) for t in robot.translational)
+        self.translational = np.array(kinds)
+        # the components logged as alpha_v and alpha_omega: the first of each kind
+        self.logged = [(key, kinds.index(kind)) for key, kind in (("alpha_v", True), ("alpha_omega", False))
+                       if kind in kinds]
         self.zero = np.zeros(robot.m)
         self.bases = isinstance(robot.body, Footprint)  # walls and people are clearances of a footprint
 
@@ -48,13 +52,7 @@ class _Navigation:
         return self.share(tick, np.asarray(ref.v_r, dtype=float), A, self.diagnostics(A))
 
     def diagnostics(self, A) -> dict[str, float]:
-        kinds = self.translational
-        out = {}
-        if True in kinds:
-            out["alpha_v"] = float(A[kinds.index(True)])
-        if False in kinds:
-            out["alpha_omega"] = float(A[kinds.index(False)])
-        return out
+        return {key: A[j] for key, j in self.logged}
 
     def alone(self, tick) -> Shared:
         return Shared(tick.v_op, self.zero)

@@ -25,6 +25,7 @@ Array = NDArray[np.float64]
 TOUCH = 1e-12
 # tie-break weight in the nearest-points problem of with_rows (only makes its answer unique)
 TIE_BREAK = 1e-9
+_NO_ROWS = np.zeros(0)
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,16 @@ class Level0:
         for name, value in (("lo", lo), ("hi", hi), ("G", G), ("h", h)):
             object.__setattr__(self, name, value)
 
+    @classmethod
+    def box(cls, lo: Array, hi: Array, fallback: bool = False) -> Level0:
+        """lo <= u <= hi, from float arrays with lo <= hi that the caller built (no checks:
+        this runs every tick, and the rate and velocity boxes it comes from are checked once)."""
+        out = object.__new__(cls)
+        for name, value in (("lo", lo), ("hi", hi), ("G", np.zeros((0, lo.size))), ("h", _NO_ROWS),
+                            ("fallback", fallback)):
+            object.__setattr__(out, name, value)
+        return out
+
     @property
     def m(self) -> int:
         return self.lo.size
@@ -69,7 +80,7 @@ class Level0:
     def nearest(self, target: ArrayLike) -> Array:
         """The point of level 0 nearest ``target`` (Euclidean): a clip without rows, else a QP."""
         target = np.asarray(target, dtype=float)
-        u = np.clip(target, self.lo, self.hi)
+        u = np.minimum(np.maximum(target, self.lo), self.hi)  # (np.clip: microseconds more)
         if not self.h.size or np.all(self.G @ u <= self.h):
             return u
         return _project(target, self.lo, self.hi, self.G, self.h)
@@ -160,7 +171,7 @@ def box_level0(u_prev: Array, step: Array, *tiers: tuple[Array, Array]) -> Level
         lo = np.where(done, lo, np.where(empty, point, new_lo))
         hi = np.where(done, hi, np.where(empty, point, new_hi))
         done = done | real
-    return Level0(lo, hi, fallback=fallback)
+    return Level0.box(lo, hi, fallback)
 
 
 def with_rows(box: Level0, v_lo: Array, v_hi: Array, G: Array, h: Array, u_prev: Array, step: Array) -> Level0:

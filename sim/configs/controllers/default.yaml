@@ -3,6 +3,7 @@
 # ...), which hold them for code that builds a config without these files (tests/test_config.py).
 joystick_timeout: 0.5          # s; older joystick samples are not trusted (ours)
 fade_time: 0.5                 # s; a task whose feature is lost fades out over this (ours)
+reference_max_age: 0.5         # s; a bare Observation.v_r older than this (by v_r_t) is not trusted (ours)
 v_star: 0.2                    # m/s, constant forward velocity of the servo laws (3.2.4)
 printed_laws: false            # true: (3.14) and (3.30) exactly as printed, for comparison
 corridor_law:                  # corrected corridor law (ours; see qpctl/laws.py)
