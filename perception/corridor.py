@@ -8,12 +8,15 @@ tan(theta) = o / (h cos psi), so the left boundary (o > 0) has theta_l > 0 and r
 from the vanishing point, the right one theta_r < 0 and runs down-right.
 
 The boundary search follows 3.2.1: among the non-vertical segments below the horizon that
-contribute to the vanishing point (they lie on a line through it), a boundary is the line
-through the vanishing point that gathers the most of them and crosses the bottom extremities of
-the most vertical lines, a vertical line counting only when its bottom end lies within a
-maximal distance of the line (which removes false positives such as floor-tile seams far from
-the walls). The chosen line's angle is then the total-least-squares fit of its segments' end
-points, so an error on the vanishing point does not tilt it.
+contribute to the vanishing point (they lie on a line through it), a boundary is a line
+through the vanishing point that gathers many of them and on which the bottom extremities of
+vertical lines stand, a vertical line counting only when its bottom end lies within a maximal
+distance of the line (which removes false positives such as floor-tile seams far from the
+walls) or, since a skirting, a plinth or a locker base lifts the feet of door frames above the
+floor, in a narrow band above it. Of the strong lines so found, the floor's edge is the lowest
+one (``boundary_lines``): every other wall line (handrail, window sill or frame, joint in the
+wall, top of a plinth) lies above it. The chosen line's angle is then the total-least-squares
+fit of its segments' end points, so an error on the vanishing point does not tilt it.
 
 Width (4.1.5): W = h cos(psi) |tan(theta_l) - tan(theta_r)| with cos(psi) = 1 / sqrt(1 + x_f^2);
 4.1.5 prints W ~ h (tan theta_l + tan theta_r), which measures theta_r with the opposite sign
@@ -24,7 +27,7 @@ other through this relation, at half the confidence.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -37,19 +40,31 @@ from qpctl.features.corridor import CorridorFeatures, corridor_width, theta_m_fr
 
 Array = NDArray[np.float64]
 
+# the boundary search of boundary_lines: feet count for a line up to a skirting or plinth of
+# PLINTH / (1 + PLINTH) of the camera's height (15 %: 12 cm for the chair's 0.8 m camera), and
+# a lower line is preferred when it scores at least PREFER_LOWER of its side's best. Both were
+# chosen on the nine labelled YUD hallway photos (scripts/eval_yud.py --boundaries: 8 of 9 right
+# for PLINTH 0.12-0.18 with PREFER_LOWER 0.55-0.65), the only labelled real images there are
+PLINTH = 0.18
+PREFER_LOWER = 0.6
+
 
 @dataclass(frozen=True)
 class Boundary:
     """A wall/floor boundary: normal-form angle ``theta`` (normalised coordinates), the total
     length ``support`` (px) of its segments, the number ``feet`` of vertical lines ending on it,
     and its visible span ``px`` (2 x 2, pixels) for overlays. ``inferred``: recovered from the
-    other boundary and a known width, not seen."""
+    other boundary and a known width, not seen. ``margin`` (0-1]: 1, or, when the boundary is
+    a lower line preferred to a longer one on the feet of the verticals alone (a skirting's
+    foot below its top, or a floor seam beside the wall: segments cannot tell them apart), its
+    support over that line's; it scales the confidence."""
 
     theta: float
     support: float
     feet: int
     px: Array
     inferred: bool = False
+    margin: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -110,8 +125,30 @@ def boundary_lines(
     foot_weight: float = 40.0,
     min_support: float = 25.0,
     horizon_margin: float = 3.0,
+    plinth: float = PLINTH,
+    prefer_lower: float = PREFER_LOWER,
 ) -> tuple[Boundary | None, Boundary | None]:
     """The left and right wall/floor boundaries through the vanishing point ``vp`` (3.2.1).
+
+    Every non-vertical segment below the horizon that lies on a line through the vanishing
+    point proposes that line; its score is the length of the segments on it plus
+    ``foot_weight`` per vertical line standing on it or on the wall just above it: a
+    skirting, a plinth or a locker base lifts the feet of door frames and lockers above the
+    floor's edge, so a foot counts for every line whose |tan(theta)| is within a factor
+    1 + ``plinth`` below the foot's (a lift of up to plinth / (1 + plinth) of the camera's
+    height). Lines sharing most of their segments are one line, kept at its best score.
+
+    The floor's edge is the lowest of the strong lines (the one nearest the image's vertical
+    through the vanishing point): for a line at height z on a wall at lateral offset o,
+    tan(theta) = o / ((h - z) cos psi), so every wall line (a handrail, a window sill or
+    frame, a joint, the top of a plinth) lies above the wall's foot, and the lines below it
+    are floor lines, weaker than the wall's foot when the floor is plain (a seam of a tiled
+    floor, a reflection on a polished one). A line lower than the side's best-scoring one is
+    preferred when it scores at least ``prefer_lower`` of it and is as much a wall's foot:
+    the best line's feet stand on it too (at least half of them: the bottom of a skirting
+    whose top holds the feet), or it is longer. When the lower line is the shorter, segments
+    alone cannot tell a skirting's bottom from a floor seam beside the wall: its ``margin``
+    (its support over the best line's) lowers the confidence.
 
     Parameters
     ----------
@@ -125,13 +162,18 @@ def boundary_lines(
         A segment contributes to the vanishing point when both its end points lie within
         ``tau`` px of the line through the vanishing point and its midpoint.
     max_foot_distance : float
-        The maximal distance (px) between a vertical line's bottom end and a boundary.
+        The maximal distance (px) between a vertical line's bottom end and a boundary (on the
+        floor side; on the wall side, this plus the plinth band).
     foot_weight : float
         Score of one vertical foot, in px of segment length.
     min_support : float
         Least total length (px) of segments for a boundary.
     horizon_margin : float
         Segments must lie this many px below the vanishing point's row (floor lines do).
+    plinth : float
+        Relative band of tan(theta) above a line in which vertical feet still count for it.
+    prefer_lower : float
+        Share of the side's best score a lower line needs to be preferred.
 
     Returns
     -------
@@ -155,27 +197,80 @@ def boundary_lines(
     feet = np.where((vert[:, 3] > vert[:, 1])[:, None], vert[:, 2:], vert[:, :2]) if len(vert) else np.zeros((0, 2))
     out = []
     for side in (-1.0, 1.0):
-        idx = cand[np.sign(u[cand, 0]) == side]
-        best = None
-        for i in idx:
-            # every candidate proposes the line through the VP and its midpoint
-            ni = n[i]
-            d_seg = np.maximum(np.abs((p1[idx] - f) @ ni), np.abs((p2[idx] - f) @ ni))
-            members = idx[d_seg <= tau]
-            support = float(lengths[members].sum())
-            nf = 0
-            if len(feet):
-                df = np.abs((feet - f) @ ni)
-                along = (feet - f) @ u[i]
-                nf = int(np.sum((df <= max_foot_distance) & (along > 0)))
-            score = support + foot_weight * nf
-            if best is None or score > best[0]:
-                best = (score, members, nf)
-        if best is None or lengths[best[1]].sum() < min_support:
+        lines = _side_lines(cand[np.sign(u[cand, 0]) == side], p1, p2, u, n, f, lengths, feet, tau,
+                            max_foot_distance, foot_weight, plinth)
+        if not lines:
             out.append(None)
             continue
-        out.append(_fit(segments, best[1], best[2], f, camera))
+        best = max(lines, key=lambda ln: ln.score)
+        # a lower line is the floor's edge below the best when it scores nearly as well and is
+        # as much a wall's foot: the feet stand on it too (a skirting's bottom) or it is longer
+        eligible = [ln for ln in lines if ln.support >= min_support and (ln is best or (
+            ln.score >= prefer_lower * best.score and (ln.feet >= 0.5 * best.feet or ln.support >= best.support)))]
+        if not eligible:
+            out.append(None)
+            continue
+        chosen = min(eligible, key=lambda ln: ln.slope)
+        b = _fit(segments, chosen.members, chosen.feet, f, camera)
+        out.append(replace(b, margin=min(1.0, chosen.support / best.support)))
     return out[0], out[1]
+
+
+@dataclass(frozen=True)
+class _Line:
+    """A candidate boundary: its segments, their length, the feet counted for it, its score
+    and |tan| of its angle at the vanishing point (px; smaller is lower)."""
+
+    members: NDArray[np.int64]
+    support: float
+    feet: int
+    score: float
+    slope: float
+
+
+def _side_lines(
+    idx: NDArray[np.int64],
+    p1: Array,
+    p2: Array,
+    u: Array,
+    n: Array,
+    f: Array,
+    lengths: Array,
+    feet: Array,
+    tau: float,
+    max_foot_distance: float,
+    foot_weight: float,
+    plinth: float,
+) -> list[_Line]:
+    """The distinct candidate lines of one side, each at its best-scoring member set."""
+    cands = []
+    for i in idx:
+        # every candidate proposes the line through the VP and its midpoint
+        ni = n[i]
+        d_seg = np.maximum(np.abs((p1[idx] - f) @ ni), np.abs((p2[idx] - f) @ ni))
+        members = idx[d_seg <= tau]
+        support = float(lengths[members].sum())
+        slope = abs(u[i, 0]) / max(abs(u[i, 1]), 1e-12)
+        nf = 0
+        if len(feet):
+            wall = ni if ni[1] < 0 else -ni  # the normal towards the horizon: the wall's side
+            s = (feet - f) @ wall
+            along = (feet - f) @ u[i]
+            # the plinth band: from the line up to the line whose tan is (1 + plinth) times its own
+            band = np.tan(np.arctan(slope * (1.0 + plinth)) - np.arctan(slope))
+            nf = int(np.sum((s >= -max_foot_distance) & (s <= max_foot_distance + band * along) & (along > 0)))
+        cands.append((members, support, nf, slope))
+    lines: list[_Line] = []
+    taken = np.zeros(len(lengths), dtype=bool)
+    scores = np.array([c[1] + foot_weight * c[2] for c in cands])
+    for k in np.argsort(-scores, kind="stable"):
+        members, support, nf, slope = cands[k]
+        # a line sharing most of its length with a stronger one is that line
+        if lengths[members[taken[members]]].sum() > 0.5 * support:
+            continue
+        taken[members] = True
+        lines.append(_Line(members, support, nf, float(scores[k]), slope))
+    return lines
 
 
 def _fit(segments: Segments, members: NDArray[np.int64], nf: int, f: Array, camera: PinholeCamera) -> Boundary:
@@ -208,7 +303,9 @@ def corridor_from_boundaries(
     """x_f, theta_m (3.7), rho_m (3.6), the width and a confidence from a vanishing point and
     the boundaries; not seen without a vanishing point or without both boundaries (one is
     enough when ``width`` is known). The confidence is the vanishing point's support share
-    blended with the boundaries' support, halved for an inferred boundary."""
+    blended with the boundaries' support (their harmonic mean: the weaker one bounds it),
+    times their ``margin`` (a doubtful choice between a skirting's foot and a floor seam),
+    halved for an inferred boundary."""
     if not vp.valid or not np.all(np.isfinite(vp.xy)):
         return CorridorResult.not_seen(vp)
     x_f, y_f = (float(v) for v in vp.xy)
@@ -224,8 +321,15 @@ def corridor_from_boundaries(
         right = Boundary(float(np.arctan(np.tan(left.theta) - width / k)), 0.0, 0, left.px, inferred=True)
     theta_m = theta_m_from_boundaries(left.theta, right.theta)
     seen = [b for b in (left, right) if not b.inferred]
-    sup = sum(b.support for b in seen)
+    # the weaker boundary bounds the confidence: the harmonic mean of the two supports (a
+    # short line on one side is a doubtful choice there, whatever the other side shows); an
+    # inferred boundary counts as none (half the seen one's support, then half the confidence)
+    if len(seen) == 2:
+        sup = 2.0 * left.support * right.support / max(left.support + right.support, 1e-9)
+    else:
+        sup = 0.5 * seen[0].support
     conf = float(np.clip(vp.confidence, 0, 1) ** 0.25 * sup / (sup + support_scale)) * (len(seen) / 2.0)
+    conf *= float(np.prod([b.margin for b in seen]))
     return CorridorResult(
         valid=True, vp=vp, x_f=x_f, y_f=y_f, theta_l=left.theta, theta_r=right.theta, theta_m=theta_m,
         width=corridor_width(left.theta, right.theta, h, x_f), confidence=conf, left=left, right=right,
