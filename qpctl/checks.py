@@ -34,5 +34,14 @@ def _flat(values):
 def finite(*values) -> bool:
     """Whether every value given (scalars or arrays; None skipped) is finite. (math.isfinite
     for the scalars: numpy costs microseconds per call on them, and this runs every tick.)"""
-    return all(math.isfinite(v) if isinstance(v, float) else bool(np.isfinite(np.asarray(v, dtype=float)).all())
-               for v in values if v is not None)
+    for v in values:
+        if v is None:
+            continue
+        if isinstance(v, float):
+            if not math.isfinite(v):
+                return False
+        else:
+            a = v if isinstance(v, np.ndarray) and v.dtype == np.float64 else np.asarray(v, dtype=float)
+            if not np.isfinite(a).all():
+                return False
+    return True

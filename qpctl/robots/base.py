@@ -154,6 +154,10 @@ def box_level0(u_prev: Array, step: Array, *tiers: tuple[Array, Array]) -> Level
     (the braking bounds of :mod:`qpctl.robots.braking` are built so).
     """
     lo, hi = u_prev - step, u_prev + step
+    if len(tiers) == 1:  # the usual tick of a box robot: one tier, within reach
+        new_lo, new_hi = np.maximum(lo, tiers[0][0]), np.minimum(hi, tiers[0][1])
+        if (new_lo <= new_hi).all():
+            return Level0.box(new_lo, new_hi)
     fallback = False
     done = np.zeros(lo.size, dtype=bool)  # components already collapsed
     for t_lo, t_hi in tiers:
