@@ -19,7 +19,7 @@ from typing import Optional
 import typer
 from typer.core import TyperGroup
 
-from .config import CONFIGS, ConfigError, Scenario, builtin_scenarios, load_scenario, scenario_path
+from .config import BASE_MODELS, CONFIGS, ConfigError, Scenario, builtin_scenarios, load_scenario, scenario_path
 
 DEFAULT_SCENARIO = CONFIGS / "scenarios" / "assisted_corridor_drift.yaml"
 BENCH = Path(__file__).resolve().parents[1] / "bench"  # in a source checkout, beside the packages
@@ -138,6 +138,8 @@ def list_() -> None:
     typer.echo("tasks and their modes (qpctl.controller):")
     for task, modes in (task_modes() or {"(the controller module lists no modes)": ()}).items():
         typer.echo(f"  {task}: {', '.join(modes)}")
+    typer.echo(f"robot models (robot.model): {', '.join(BASE_MODELS)}; the non-unicycle ones run the modes "
+               "written for any robot (configs/modes.yaml)")
     typer.echo("scenarios (task, default mode):")
     names = builtin_scenarios()
     width = max(map(len, names), default=0)

@@ -366,6 +366,7 @@ def test_list_names_every_task_mode_and_scenario():
         assert f"  {task}: {', '.join(modes)}" in res.stdout
     for name in builtin_scenarios():
         assert re.search(rf"^  {name} +\w+, \w+$", res.stdout, re.MULTILINE), name
+    assert "robot models (robot.model): unicycle, omnidirectional;" in res.stdout
 
 
 def test_list_reads_the_modes_from_the_controller(monkeypatch):
