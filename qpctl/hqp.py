@@ -38,7 +38,7 @@ import os
 import sys
 import time
 import warnings
-from contextlib import contextmanager, nullcontext
+from contextlib import contextmanager, nullcontext, redirect_stdout
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -181,11 +181,13 @@ class _Stack:
 
 @contextmanager
 def quiet_stdout():
-    """OSQP 1.x prints a polishing note from C whatever its ``verbose``: hide fd 1 meanwhile."""
+    """OSQP 1.x prints a polishing note from C whatever its ``verbose``, through Python's
+    ``sys.stdout`` (PySys_WriteStdout): hide it and fd 1 meanwhile (fd 1 alone leaves the note
+    wherever sys.stdout is not fd 1: a notebook, a captured or redirected run)."""
     sys.stdout.flush()
     saved = os.dup(1)
     try:
-        with open(os.devnull, "w") as null:
+        with open(os.devnull, "w") as null, redirect_stdout(null):
             os.dup2(null.fileno(), 1)
             yield
     finally:

@@ -120,6 +120,55 @@ EQUIVALENT: dict[str, dict[str, str]] = {
             "unless its weight is 1 or in (0, 1), so NaN is treated exactly like 0"
         ),
     },
+    "qpctl/hqp.py": {
+        "qpctl.hqp.x__cascade__mutmut_23": (
+            "best = zeros(last + 2): best is read as best[:p], p <= last, and written at p < last; "
+            "the extra element is never read"
+        ),
+        "qpctl.hqp.x__cascade__mutmut_302": (
+            "p < last -> p <= last before best[p] = ... and _hold: after the last level neither "
+            "best[last] nor held is read again (dead writes)"
+        ),
+        "qpctl.hqp.x__cascade__mutmut_46": '"ij,ij->i" -> "IJ,IJ->I": einsum labels are any letters, the same row-wise dot product',
+        "qpctl.hqp.x__cascade__mutmut_93": '"ij,ij->i" -> "IJ,IJ->I": einsum labels are any letters, the same row-wise dot product',
+        "qpctl.hqp.x__level_problem__mutmut_109": '"ij,ij->i" -> "IJ,IJ->I": einsum labels are any letters, the same row-wise dot product',
+        "qpctl.hqp.x__unit_rows__mutmut_10": '"ij,ij->i" -> "IJ,IJ->I": einsum labels are any letters, the same row-wise dot product',
+        "qpctl.hqp.x__level_problem__mutmut_33": (
+            "k = 0 if diagonal ... -> always count_nonzero(l != h): a diagonal is passed only for a "
+            "level _separable accepted, all of whose rows have l == h, so the count is 0 anyway"
+        ),
+        "qpctl.hqp.x__solve__mutmut_30": (
+            "daqp -> the other branch, which only adds filters for SparseConversionWarning and "
+            "UserWarning: qpsolvers emits neither for daqp (its one warning needs a warm start, "
+            "which daqp is never given: SolverSpec.warm_start False)"
+        ),
+        "qpctl.hqp.x__solve__mutmut_31": "as x__solve__mutmut_30 (daqp -> the other branch)",
+        "qpctl.hqp.x__solve__mutmut_32": (
+            "proxqp -> the other branch, which only adds warning filters: qpsolvers' proxqp "
+            "interface and proxsuite emit no Python warning"
+        ),
+        "qpctl.hqp.x__solve__mutmut_33": "as x__solve__mutmut_32 (proxqp -> the other branch)",
+        "qpctl.hqp.x__solve__mutmut_72": (
+            "asarray(sol.x, dtype=float) -> dtype=None: every solver's sol.x is already a float64 "
+            "ndarray (a None is refused just above)"
+        ),
+        "qpctl.hqp.x__solve__mutmut_74": "as x__solve__mutmut_72 (the dtype argument dropped)",
+        "qpctl.hqp.x_solve_hqp__mutmut_56": (
+            "C0.shape[0] -> C0.shape[1] in `... and (C0 @ u > d0).any()`: with no coupled rows that "
+            "test is empty, hence False, whatever the first operand"
+        ),
+        "qpctl.hqp.x__polish__mutmut_39": (
+            ".max(initial=0.0) -> .max(): G always holds the box rows, so the array is not empty, "
+            "and raising a negative maximum to 0 leaves it <= HOLD_TOL either way"
+        ),
+        "qpctl.hqp.xǁ_Heldǁrows__mutmut_1": (
+            "len(blocks) > 1 -> >= 1: concatenating a single block gives an equal array"
+        ),
+        "qpctl.hqp.xǁ_Heldǁrows__mutmut_2": (
+            "len(blocks) > 1 -> > 2: blocks start at 1 and add_inequalities adds them two at a "
+            "time, so there are never exactly 2"
+        ),
+    },
 }
 
 

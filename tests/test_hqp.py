@@ -436,8 +436,9 @@ def test_the_trace_records_each_solver_call_and_skipped_level():
     r = solve_hqp(levels, -np.ones(2), np.ones(2), trace=trace, fallback=())
     assert r.solved_by == ("held", "quadprog", "quadprog")
     assert [t[-1] for t in trace] == [False, True, True]
-    P, q, G, h, _ = trace[1]
-    assert P.shape == (3, 3) and G.shape[1] == 3  # u and the row's slack
+    assert all(len(t) == 5 for t in trace)  # (P, q, G, h, solved)
+    for P, q, G, h, _ in trace[:2]:
+        assert P.shape == (3, 3) and q.shape == (3,) and G.shape == (h.size, 3)  # u and the row's slack
 
 
 def test_coupled_rows_of_level_0_hold():
@@ -494,3 +495,528 @@ def test_a_row_whose_square_underflows_is_a_zero_row():
     for levels in ([tiny], [[Task("zero", np.zeros((1, 2)), np.zeros(1), np.zeros(1), np.ones(1))], tiny]):
         r = solve_hqp(levels, np.zeros(2), np.full(2, 0.125))
         assert r.ok and np.array_equal(r.u, np.zeros(2))
+
+
+# -- known answers for the cascade's paths and the result's fields ----------------------------
+
+import re  # noqa: E402
+import warnings  # noqa: E402
+
+import quadprog  # noqa: E402
+from qpsolvers.warnings import SparseConversionWarning  # noqa: E402
+
+BOX = (-np.ones(2), np.ones(2))
+
+
+def test_a_single_tracking_level_is_solved_in_closed_form():
+    """Per-component tracking in the box: its clipped target, with no solver call; a component
+    no row touches takes 0 (the least command), and a target outside the box is clipped."""
+    r = solve_hqp([[equality("t", [[1.0, 0.0], [0.0, 2.0]], [0.25, -0.5])]], *BOX)
+    assert r.ok and r.solved_by == ("shortcut",) and r.fallbacks == () and r.truncated_at is None
+    np.testing.assert_array_equal(r.u, [0.25, -0.25])
+    assert r.levels[0].names == ("t",) and r.levels[0].residual == 0.0
+    np.testing.assert_array_equal(r.levels[0].slack, [0.0, 0.0])
+    far = solve_hqp([[track("user", [3.0, -0.5])]], *BOX)
+    assert far.ok and far.solved_by == ("shortcut",)
+    np.testing.assert_array_equal(far.u, [1.0, -0.5])
+    assert far.levels[0].residual == pytest.approx(2.0)
+    np.testing.assert_allclose(far.levels[0].slack, [-2.0, 0.0])
+    for target in (0.4, -0.7, 0.1, 0.9):  # (each time: the untouched component is exactly 0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # and no warning
+            one = solve_hqp([[equality("one", [[1.0, 0.0]], [target])]], *BOX)
+        assert one.solved_by == ("shortcut",)
+        np.testing.assert_array_equal(one.u, [target, 0.0])
+
+
+def test_levels_the_tracked_command_meets_are_held_and_the_last_is_the_closed_form():
+    """Two levels of interval rows the tracked command meets: held, then the closed form."""
+    levels = [[interval("a", [[1.0, 1.0]], -1.0, 1.0)], [interval("b", [[1.0, -1.0]], -1.0, 1.0)],
+              [track("user", [0.3, 0.2])]]
+    r = solve_hqp(levels, *BOX)
+    assert r.ok and r.solved_by == ("held", "held", "shortcut")
+    np.testing.assert_array_equal(r.u, [0.3, 0.2])
+    assert [lv.names for lv in r.levels] == [("a",), ("b",), ("user",)]
+
+
+def test_rows_that_are_not_per_component_tracking_go_to_the_solver():
+    """A row on two components, an interval row on one component, and a tracking level one of
+    whose rows is below ZERO_ROW (a zero row: it holds nothing, so its component takes 0)."""
+    r = solve_hqp([[equality("sum", [[1.0, 1.0]], [1.0])]], *BOX, fallback=())
+    assert r.ok and r.solved_by == ("quadprog",)
+    # (the least command along the direction the row leaves free is the regularisation's, whose
+    # curvature is 1e-11 of the row's: accurate to the solver's 1e-16 / 1e-11)
+    assert r.u.sum() == pytest.approx(1.0, abs=1e-9)
+    np.testing.assert_allclose(r.u, [0.5, 0.5], atol=1e-4)
+    # the least command in [-0.6, -0.2] is its top (its bottom would be the target of a track)
+    r = solve_hqp([[interval("iv", [[1.0, 0.0]], [-0.6], [-0.2])]], *BOX, fallback=())
+    assert r.ok and r.solved_by == ("quadprog",)
+    np.testing.assert_allclose(r.u, [-0.2, 0.0], atol=1e-9)
+    r = solve_hqp([[equality("t", [[1.0, 0.0], [0.0, 1e-13]], [0.5, 0.7e-13])]], *BOX, fallback=())
+    assert r.ok and r.solved_by == ("quadprog",)
+    np.testing.assert_allclose(r.u, [0.5, 0.0], atol=1e-9)
+
+
+def test_a_last_level_the_command_already_meets_is_still_solved():
+    """Only a level above the last is held as met without a solve: the last one is solved
+    (its optimum is then the least command that meets it)."""
+    r = solve_hqp([[interval("wide", [[1.0, 0.0]], -0.5, 0.5)]], *BOX, fallback=())
+    assert r.ok and r.solved_by == ("quadprog",)
+    np.testing.assert_allclose(r.u, [0.0, 0.0], atol=1e-12)
+    assert [w.size for w in r.warm] == [3]  # u and the row's slack
+
+
+def test_an_equality_with_a_free_direction_takes_the_least_command():
+    """u2 >= 0.5 is met at (0, 0.5) and held as an inequality; u1 + u2 = 2 then leaves the
+    direction (1, -1) free, along which the least command of the line above u2 = 0.5 is (1, 1)."""
+    levels = [[interval("up", [[0.0, 1.0]], 0.5, np.inf)], [equality("sum", [[1.0, 1.0]], [2.0])]]
+    r = solve_hqp(levels, -2 * np.ones(2), 2 * np.ones(2), fallback=())
+    assert r.ok and r.solved_by == ("quadprog", "quadprog")
+    # (along the free direction, the regularisation's curvature is 1e-11 of the row's: the
+    # least command is accurate to the solver's 1e-16 / 1e-11)
+    assert r.u.sum() == pytest.approx(2.0, abs=1e-9)
+    np.testing.assert_allclose(r.u, [1.0, 1.0], atol=1e-4)
+
+
+def test_a_lower_bound_binds_in_three_commands():
+    """u1 + 0.1 u2 = -1.5 in [-1, 1]^3: the least value of u1 + 0.1 u2 is -1.1 at u1 = u2 = -1
+    (residual 0.4), and u3, which no row touches, takes 0."""
+    r = solve_hqp([[equality("low", [[1.0, 0.1, 0.0]], [-1.5])]], -np.ones(3), np.ones(3), fallback=())
+    assert r.ok and r.solved_by == ("quadprog",)
+    np.testing.assert_allclose(r.u, [-1.0, -1.0, 0.0], atol=1e-9)
+    assert r.levels[0].residual == pytest.approx(0.4, abs=1e-9)
+    np.testing.assert_allclose(r.levels[0].slack, [0.4], atol=1e-9)
+
+
+def test_a_level_left_no_freedom_is_fixed():
+    """Two equalities fix u = (0.3, -0.2): the levels below are "fixed", unsolved but optimal,
+    with the residuals of that command."""
+    levels = [[equality("pin", [[1.0, 0.0], [0.0, 1.0]], [0.3, -0.2])], [track("user", [0.5, 0.5])],
+              [interval("row", [[1.0, 1.0]], 0.5, 0.6)]]
+    r = solve_hqp(levels, *BOX, fallback=())
+    assert r.ok and r.truncated_at is None and r.solved_by == ("quadprog", "fixed", "fixed")
+    np.testing.assert_allclose(r.u, [0.3, -0.2], atol=1e-12)
+    np.testing.assert_allclose([lv.residual for lv in r.levels], [0.0, np.hypot(0.2, 0.7), 0.4], atol=1e-12)
+
+
+def test_a_box_that_pins_every_component_fixes_every_level():
+    lo = hi = np.array([0.2, 0.3])
+    levels = [[equality("sum", [[1.0, 1.0]], [1.0])], [equality("diff", [[1.0, -1.0]], [0.4])]]
+    r = solve_hqp(levels, lo, hi, fallback=())
+    assert r.ok and r.solved_by == ("fixed", "fixed")
+    np.testing.assert_array_equal(r.u, [0.2, 0.3])
+    np.testing.assert_allclose([lv.residual for lv in r.levels], [0.5, 0.5], atol=1e-12)
+
+
+def test_a_held_interval_row_leaves_the_levels_below_its_whole_interval():
+    """u1 <= 0.5 (or u1 >= -0.5) held: the user pressing on it gets to the bound itself."""
+    cap = solve_hqp([[interval("cap", [[1.0, 0.0]], -np.inf, 0.5)], [track("user", [1.0, 0.2])]], *BOX)
+    assert cap.ok and 0.5 <= cap.u[0] <= 0.5 + 1e-9 and cap.u[1] == pytest.approx(0.2, abs=1e-12)
+    floor = solve_hqp([[interval("floor", [[1.0, 0.0]], -0.5, np.inf)], [track("user", [-1.0, 0.2])]], *BOX)
+    assert floor.ok and -0.5 - 1e-9 <= floor.u[0] <= -0.5 and floor.u[1] == pytest.approx(0.2, abs=1e-12)
+
+
+def test_rows_almost_parallel_to_a_held_equality_hold_nothing_more():
+    """u1 = 0.5 and (u1 + 1e-10 u2) = 0.5: the second row has 1e-10 of itself left in the
+    direction the first leaves free (below RANK_TOL): it holds nothing, and the user's u2 = 0.8
+    is the level below's (it moves the second row by 8e-11, within the guarantee)."""
+    levels = [[equality("pin", [[1.0, 0.0], [1.0, 1e-10]], [0.5, 0.5])], [track("user", [0.0, 0.8])]]
+    r = solve_hqp(levels, *BOX, fallback=())
+    assert r.ok and r.solved_by == ("quadprog", "quadprog")
+    np.testing.assert_allclose(r.u, [0.5, 0.8], atol=1e-9)
+
+
+def test_a_zero_row_holds_nothing():
+    """0 u = 0.5 cannot be met (residual 0.5 whatever u) and constrains nothing below it."""
+    levels = [[equality("zero", [[0.0, 0.0]], [0.5])], [track("user", [0.4, 0.4])]]
+    r = solve_hqp(levels, *BOX, fallback=())
+    assert r.ok and r.solved_by == ("quadprog", "quadprog")
+    np.testing.assert_allclose(r.u, [0.4, 0.4], atol=1e-9)
+    np.testing.assert_allclose([lv.residual for lv in r.levels], [0.5, 0.0], atol=1e-9)
+
+
+def test_the_warm_start_of_a_level_is_its_command_and_its_slacks():
+    """Rows of unit norm (and a zero row): the slack of each interval row in the level's primal
+    solution is the one reported, violations above the interval positive, below negative."""
+    rows = [interval("zero", [[0.0, 0.0]], [1.0], [2.0]), interval("floor", [[1.0, 0.0]], [2.0], [np.inf]),
+            interval("cap", [[0.0, 1.0]], [-np.inf], [-3.0])]
+    r = solve_hqp([rows], *BOX, fallback=())
+    assert r.ok and r.solved_by == ("quadprog",)
+    np.testing.assert_allclose(r.u, [1.0, -1.0], atol=1e-9)
+    np.testing.assert_allclose(r.levels[0].slack, [-1.0, -1.0, 2.0], atol=1e-9)
+    assert len(r.warm) == 1
+    np.testing.assert_allclose(r.warm[0], np.concatenate([r.u, r.levels[0].slack]), atol=1e-9)
+
+
+def test_a_held_level_has_no_primal_and_the_result_warm_starts_the_next_tick():
+    levels = [[interval("met", [[1.0, 0.0]], [-1.0], [1.0])], [interval("row", [[1.0, 1.0]], 0.5, 0.6)],
+              [equality("user", [[1.0, 2.0]], [0.3])]]
+    lo, hi = BOX
+    for solver in ("quadprog", "osqp"):
+        cold = solve_hqp(levels, lo, hi, solver, fallback=())
+        assert cold.solved_by == ("held", solver, solver)
+        assert [w.size for w in cold.warm] == [0, 3, 2]
+        warm = solve_hqp(levels, lo, hi, solver, warm=cold.warm, fallback=())
+        assert warm.ok and warm.solved_by == cold.solved_by
+        np.testing.assert_allclose(warm.u, cold.u, atol=1e-7)
+
+
+def test_a_warm_start_reaches_the_solvers_that_take_one_in_the_levels_coordinates(monkeypatch):
+    """Solved again with its own result as warm start, each level hands the solver its previous
+    solution in (z, w) (below an equality level, z is in the directions it leaves free); a
+    solver that takes no warm start (daqp) is given none, nor is any solver on a cold start."""
+    levels = [[equality("sum", [[1.0, 1.0, 1.0]], [1.0])], [interval("row", [[1.0, -1.0, 0.0]], 0.5, 0.6)],
+              [track("user", [0.9, 0.1, 0.3])]]
+    lo, hi = -np.ones(3), np.ones(3)
+    real = qpsolvers.solve_problem
+    calls = []
+
+    def spy(problem, solver, **kwargs):
+        sol = real(problem, solver=solver, **kwargs)
+        calls.append((solver, kwargs.get("initvals"), None if sol.x is None else np.array(sol.x)))
+        return sol
+
+    monkeypatch.setattr(qpsolvers, "solve_problem", spy)
+    for solver in ("osqp", "proxqp"):
+        calls.clear()
+        cold = solve_hqp(levels, lo, hi, solver, fallback=())
+        assert cold.ok and cold.solved_by == (solver,) * 3 and cold.fallbacks == ()
+        assert len(calls) == 3 and all(c[1] is None for c in calls)
+        first = [c[2] for c in calls]
+        calls.clear()
+        warm = solve_hqp(levels, lo, hi, solver, warm=cold.warm, fallback=())
+        assert warm.ok and warm.fallbacks == () and len(calls) == 3
+        for (_, initvals, _), x in zip(calls, first):
+            assert initvals is not None and initvals.shape == x.shape
+            np.testing.assert_allclose(initvals, x, atol=1e-9)
+        np.testing.assert_allclose(warm.u, cold.u, atol=1e-7)
+    calls.clear()
+    cold = solve_hqp(levels, lo, hi, "daqp", fallback=())
+    warm = solve_hqp(levels, lo, hi, "daqp", warm=cold.warm, fallback=())
+    assert warm.ok and len(calls) == 6 and all(c[1] is None for c in calls)
+    # a warm start of another size (last tick's hierarchy was another one) is not used
+    calls.clear()
+    other = solve_hqp(levels, lo, hi, "osqp", warm=(np.zeros(7), np.zeros(1)), fallback=())
+    assert other.ok and all(c[1] is None for c in calls)
+
+
+class _Clock:
+    """A clock that advances only inside the solvers: one second per call."""
+
+    def __init__(self, monkeypatch):
+        self.now, self.calls = 0.0, 0
+        monkeypatch.setattr(hqp_module, "time", self)
+        real_qp, real_problem = quadprog.solve_qp, qpsolvers.solve_problem
+
+        def qp(*args, **kwargs):
+            self.now += 1.0
+            self.calls += 1
+            return real_qp(*args, **kwargs)
+
+        def problem(*args, **kwargs):
+            self.now += 1.0
+            self.calls += 1
+            return real_problem(*args, **kwargs)
+
+        monkeypatch.setattr(quadprog, "solve_qp", qp)
+        monkeypatch.setattr(qpsolvers, "solve_problem", problem)
+
+    def perf_counter(self):
+        return self.now
+
+
+def test_the_solve_time_is_the_time_inside_the_solvers(monkeypatch):
+    clock = _Clock(monkeypatch)
+    lo, hi = BOX
+    # the closed form and levels held as met: no solver time at all
+    assert solve_hqp([[track("user", [0.3, 0.2])]], lo, hi).solve_time == 0.0
+    assert solve_hqp([], lo, hi).solve_time == 0.0
+    assert clock.calls == 0
+    # a command on a coupled row's boundary meets it: no search for a point of level 0
+    r = solve_hqp([[track("user", [0.5, 0.2])]], lo, hi, coupled=([[1.0, 0.0]], [0.5]))
+    assert r.ok and r.solved_by == ("shortcut",) and r.solve_time == 0.0
+    np.testing.assert_array_equal(r.u, [0.5, 0.2])
+    r = solve_hqp([], lo, hi, coupled=([[1.0, 0.0]], [0.0]))
+    assert r.ok and r.solve_time == 0.0 and clock.calls == 0
+    # every solver call counts, and only those: the levels' and level 0's
+    levels = [[interval("row", [[1.0, 1.0]], 0.5, 0.6)], [equality("user", [[1.0, 2.0]], [0.3])]]
+    for coupled in (None, ([[-1.0, 0.0]], [-0.25])):
+        before = clock.calls
+        r = solve_hqp(levels, lo, hi, coupled=coupled, fallback=())
+        assert r.ok and clock.calls - before >= 2 + (coupled is not None)
+        assert r.solve_time == clock.calls - before
+    before = clock.calls
+    r = solve_hqp([], lo, hi, coupled=([[-1.0, 0.0]], [-0.25]))
+    assert r.ok and r.solve_time == clock.calls - before == 1.0
+    np.testing.assert_allclose(r.u, [0.25, 0.0], atol=1e-12)
+    # and so do those that fail: level 0 empty, every solver tried
+    before = clock.calls
+    r = solve_hqp([[track("user", [0.0, 0.0])]], lo, hi, coupled=([[1.0, 0.0]], [-5.0]))
+    assert not r.ok and clock.calls - before == 3 and r.solve_time == 3.0
+
+
+def test_a_level_refused_by_every_solver_times_its_tries(monkeypatch):
+    clock = _Clock(monkeypatch)
+    levels = [[interval("row", [[1.0, 1.0]], 0.5, 0.6)], [equality("mid", [[1.0, -1.0]], [0.2])],
+              [equality("user", [[1.0, 2.0]], [0.3])]]
+    real = hqp_module._solve
+
+    def second_level_fails(P, q, G, h, solver, initvals):
+        if clock.calls >= 1:
+            clock.now += 1.0
+            clock.calls += 1
+            raise hqp_module.SolverError(f"{solver} refused on purpose")
+        return real(P, q, G, h, solver, initvals)
+
+    monkeypatch.setattr(hqp_module, "_solve", second_level_fails)
+    r = solve_hqp(levels, *BOX, fallback=("daqp",))
+    assert r.status == ("truncated: level 2: quadprog: quadprog refused on purpose; daqp: daqp refused on purpose")
+    assert r.truncated_at == 2 and r.solved_by == ("quadprog", "", "") and r.fallbacks == ()
+    assert r.solve_time == 3.0 == clock.calls
+    assert [lv.names for lv in r.levels] == [("row",), ("mid",), ("user",)]
+
+
+def test_a_level_0_nearer_than_the_box_point_is_searched():
+    """u1 >= 0.5 (a coupled row) leaves (0, 0) out: the command starts from the point of level 0
+    nearest 0, also with no level at all; rows of any norm are the same rows."""
+    lo, hi = BOX
+    for scale in (1.0, 0.01, 40.0):
+        r = solve_hqp([], lo, hi, coupled=(scale * np.array([[-1.0, 0.0]]), [-0.5 * scale]), fallback=())
+        assert r.ok and r.levels == () and r.solved_by == ()
+        np.testing.assert_allclose(r.u, [0.5, 0.0], atol=1e-12)
+    r = solve_hqp([[interval("row", [[0.0, 1.0]], 0.2, 0.3)]], lo, hi, coupled=([[-1.0, -1.0]], [-1.2]), fallback=())
+    assert r.ok and np.all(r.u >= lo) and np.all(r.u <= hi) and r.u.sum() >= 1.2 - 1e-9
+    np.testing.assert_allclose(r.u, [0.9, 0.3], atol=1e-8)
+    r = solve_hqp([], lo, np.full(2, 0.6), coupled=([[-1.0, -1.0]], [-1.2]), fallback=())
+    np.testing.assert_allclose(r.u, [0.6, 0.6], atol=1e-12)
+    assert np.all(r.u <= 0.6)
+
+
+def test_an_empty_set_of_coupled_rows_is_no_coupled_rows():
+    levels = [[interval("row", [[1.0, 1.0]], 0.5, 0.6)], [equality("user", [[1.0, 2.0]], [0.3])]]
+    none = solve_hqp(levels, *BOX, fallback=())
+    for coupled in ((np.zeros((0, 2)), np.zeros(0)), ([], [])):
+        r = solve_hqp(levels, *BOX, coupled=coupled, fallback=())
+        assert r.ok and r.solved_by == none.solved_by
+        np.testing.assert_array_equal(r.u, none.u)
+
+
+def test_coupled_rows_in_one_command():
+    """2 u <= 1 is u <= 0.5; a zero row with h >= 0 holds nothing."""
+    r = solve_hqp([[equality("e", [[1.0]], [0.8])], [track("user", [0.0])]], [-1.0], [1.0],
+                  coupled=([[2.0], [0.0]], [1.0, 0.0]), fallback=())
+    assert r.ok
+    np.testing.assert_allclose(r.u, [0.5], atol=1e-9)
+    r = solve_hqp([[equality("e", [[1.0]], [0.8])], [track("user", [0.0])]], [-1.0], [1.0],
+                  coupled=([[0.0]], [0.5]), fallback=())
+    np.testing.assert_allclose(r.u, [0.8], atol=1e-9)
+
+
+def test_bad_coupled_rows_are_refused_with_what_is_wrong():
+    shape = "coupled rows of level 0: need a finite G of shape (k, 2) and h of shape (k,)"
+    empty = "coupled rows of level 0: a zero row with h < 0 makes level 0 empty"
+    levels = [[track("user", [0.1, 0.2])]]
+    for G, h, message in [([[1.0, 0.0, 0.0]], [1.0], shape), ([[1.0, 0.0]], [1.0, 2.0], shape),
+                          ([[np.nan, 0.0]], [1.0], shape), ([[1.0, 0.0]], [np.inf], shape),
+                          ([[0.0, 0.0], [1.0, 0.0]], [-1.0, 1.0], empty)]:
+        with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):
+            solve_hqp(levels, *BOX, coupled=(G, h))
+    for h0 in (0.0, 0.5):  # a zero row that 0 <= h0 holds: it holds nothing
+        r = solve_hqp(levels, *BOX, coupled=([[0.0, 0.0]], [h0]))
+        assert r.ok and r.solved_by == ("shortcut",)
+        np.testing.assert_array_equal(r.u, [0.1, 0.2])
+
+
+def test_bad_arguments_are_refused_with_what_is_allowed(monkeypatch):
+    names = "quadprog, daqp, osqp, proxqp, clarabel"
+    levels = [[interval("row", [[1.0, 1.0]], 0.5, 0.6)], [track("user", [0.1, 0.2])]]
+    with pytest.raises(ValueError, match=f"^{re.escape(f'solver {chr(39)}nope{chr(39)} is not one of {names}')}$"):
+        solve_hqp(levels, *BOX, solver="nope")
+    with pytest.raises(ValueError, match=f"^{re.escape(f'fallback solvers {[chr(110) + chr(111)]} are not among {names}')}$"):
+        solve_hqp(levels, *BOX, fallback=("daqp", "no"))
+    monkeypatch.setitem(hqp_module.SOLVER_SPECS, "osqp", hqp_module.SolverSpec(strict=False))
+    strict = ("solver 'osqp' does not keep strict priorities exact (bench/qp_fuzz.py): "
+              "use one of quadprog, daqp, proxqp, clarabel")
+    with pytest.raises(ValueError, match=f"^{re.escape(strict)}$"):
+        solve_hqp(levels, *BOX, solver="osqp")
+
+
+def test_each_solver_says_when_level_0_is_empty():
+    G, h = [[1.0, 0.0]], [-5.0]  # u1 <= -5 with u1 in [-1, 1]
+    levels = [[track("user", [0.0, 0.0])]]
+    for solver in SOLVERS:
+        r = solve_hqp(levels, *BOX, solver=solver, coupled=(G, h), fallback=())
+        why = "quadprog found no solution: constraints are inconsistent, no solution" if solver == "quadprog" else \
+            f"{solver} found no solution"
+        assert r.status == f"failed: level 0: {solver}: {why}"
+        assert r.levels == () and r.truncated_at is None
+        np.testing.assert_array_equal(r.u, [0.0, 0.0])  # the box point nearest 0
+    r = solve_hqp(levels, *BOX, coupled=(G, h))
+    assert r.status == ("failed: level 0: quadprog: quadprog found no solution: constraints are inconsistent, "
+                        "no solution; daqp: daqp found no solution; clarabel: clarabel found no solution")
+
+
+def test_a_solution_that_is_not_finite_is_a_refusal(monkeypatch):
+    monkeypatch.setattr(quadprog, "solve_qp", lambda P, q, G, h: (np.full(q.size, np.nan),))
+    levels = [[interval("row", [[1.0, 1.0]], 0.5, 0.6)], [track("user", [0.1, 0.2])]]
+    alone = solve_hqp(levels, *BOX, fallback=())
+    assert alone.status == "failed: level 1: quadprog: quadprog found no solution"
+    assert isinstance(alone.solve_time, float) and alone.solve_time >= 0.0
+    assert alone.levels == () and alone.solved_by == ("", "") and alone.truncated_at is None
+    np.testing.assert_array_equal(alone.u, [0.0, 0.0])
+    r = solve_hqp(levels, *BOX)
+    assert r.ok and r.solved_by == ("daqp", "daqp")
+    assert r.fallbacks == ("level 1: quadprog: quadprog found no solution", "level 2: quadprog: quadprog found no solution")
+
+
+def test_osqp_prints_nothing_wherever_stdout_goes(capfd):
+    """OSQP's polishing note ("Polishing not needed ...") goes through Python's sys.stdout, which
+    here (as in a notebook) is not fd 1: it was printed until sys.stdout was hidden too."""
+    levels = [[interval("row", [[1.0, 1.0]], 0.5, 0.6)], [equality("user", [[1.0, 2.0]], [0.3])]]
+    capfd.readouterr()
+    r = solve_hqp(levels, *BOX, solver="osqp", fallback=())
+    print("after")  # and what the caller prints afterwards is not hidden
+    out, _ = capfd.readouterr()
+    assert r.ok and r.solved_by == ("osqp", "osqp") and out == "after\n"
+
+
+@pytest.mark.parametrize("solver", ["osqp", "clarabel"])
+def test_only_the_solvers_notes_are_silenced(monkeypatch, solver):
+    """qpsolvers' sparse-conversion notes and clarabel's UserWarnings are hidden; any other
+    warning from inside a solve (here an overflow) reaches the caller."""
+    real = qpsolvers.solve_problem
+
+    def noisy(problem, solver, **kwargs):
+        warnings.warn("dense matrix converted", SparseConversionWarning)
+        warnings.warn("AlmostSolved", UserWarning)
+        warnings.warn("overflow in the solver", RuntimeWarning)
+        return real(problem, solver=solver, **kwargs)
+
+    monkeypatch.setattr(qpsolvers, "solve_problem", noisy)
+    levels = [[interval("row", [[1.0, 1.0]], 0.5, 0.6)]]
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        r = solve_hqp(levels, *BOX, solver=solver, fallback=())
+    assert r.ok
+    assert [(w.category, str(w.message)) for w in seen if w.category is not PendingDeprecationWarning] == [
+        (RuntimeWarning, "overflow in the solver")]
+
+
+HI1 = 100.0 - 5e-4
+WEAK_LEVEL = [interval("strong", [[0.0, 1.0]], -np.inf, 0.0, 1.0), interval("weak", [[1.0, 0.0]], 100.0, np.inf, 1e-6)]
+
+
+@pytest.mark.parametrize("cap", ["box", "level above"])
+def test_a_weak_interval_row_is_not_traded_for_a_smaller_command(cap):
+    """A row of weight 1e-6 beside one of weight 1 wants u1 >= 100, and the box (or a level
+    above, met and held) stops u1 at 100 - 5e-4: the optimum is u1 there. The regularisation
+    alone (eps ||u||^2 against 1e-6 w^2) would stop at u1 = 100 (1 - 1e-5), 5e-4 short of it:
+    the proximal iterations move u1 onto the bound."""
+    if cap == "box":
+        r = solve_hqp([WEAK_LEVEL], -np.ones(2), np.array([HI1, 1.0]), fallback=())
+        assert r.ok and r.solved_by == ("quadprog",) and r.fallbacks == ()
+    else:
+        above = [interval("cap", [[1.0, 0.0]], -np.inf, HI1)]
+        r = solve_hqp([above, WEAK_LEVEL], -np.ones(2), np.array([200.0, 1.0]), fallback=())
+        assert r.ok and r.solved_by == ("held", "quadprog") and r.fallbacks == ()
+    np.testing.assert_allclose(r.u, [HI1, 0.0], atol=1e-9)
+    assert r.levels[-1].residual == pytest.approx(1e-3 * 5e-4, rel=1e-6)
+
+
+def test_a_proximal_step_the_solver_refuses_keeps_the_point_it_has(monkeypatch):
+    """As above, with every solve after the level's first refused: the level keeps the
+    regularised optimum, u1 = 100 rho / (rho + eps) (rho = 1e-6, eps = 1e-11), and is solved."""
+    real, calls = hqp_module._solve, []
+
+    def only_the_first(P, q, G, h, solver, initvals):
+        calls.append(solver)
+        if len(calls) > 1:
+            raise hqp_module.SolverError(f"{solver} refused on purpose")
+        return real(P, q, G, h, solver, initvals)
+
+    monkeypatch.setattr(hqp_module, "_solve", only_the_first)
+    r = solve_hqp([WEAK_LEVEL], -np.ones(2), np.array([HI1, 1.0]), fallback=())
+    assert len(calls) == 2  # the level, then the first proximal step
+    assert r.ok and r.solved_by == ("quadprog",) and r.fallbacks == ()
+    np.testing.assert_allclose(r.u, [100.0 * 1e-6 / (1e-6 + 1e-11), 0.0], atol=1e-9)
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_a_weak_tracking_row_reaches_its_target(n):
+    """The last level tracks u1 = 5 (weight 1), which the held u1 <= 0.8 stops, and u2 = 0.1
+    with weight 1e-11 (and, for n = 3, leaves u3 to 0): the regularisation alone would give
+    u2 = 0.05; the polish on the rows active at that point gives the target."""
+    e = np.eye(n)
+    levels = [[interval("cap", e[:1], -np.inf, 0.8)],
+              [equality("strong", e[:1], [5.0], [1.0]), equality("weak", e[1:2], [0.1], [1e-11])]]
+    r = solve_hqp(levels, -np.ones(n), np.ones(n), fallback=())
+    assert r.ok and r.solved_by == ("held", "quadprog") and r.fallbacks == ()
+    np.testing.assert_allclose(r.u, [0.8, 0.1, 0.0][:n], atol=1e-9)
+
+
+def test_a_box_row_almost_orthogonal_to_the_free_directions_is_no_obstacle():
+    """u1 + 1e-9 u2 = 1 with u1 at its bound: the free direction is (-1e-9, 1), along which the
+    box row u1 <= 1 has norm 1e-9 (at unit norm, the solvers see it). The user's u2 = -0.9 would
+    push u1 past 1: u2 stays within HOLD_TOL / 1e-9 = 0.01 of 0, and quadprog solves it all."""
+    levels = [[equality("e", [[1.0, 1e-9]], [1.0])], [track("user", [0.3, -0.9])]]
+    r = solve_hqp(levels, *BOX)
+    assert r.ok and r.solved_by == ("quadprog", "quadprog") and r.fallbacks == ()
+    assert r.u[0] == pytest.approx(1.0, abs=1e-11) and -0.01 - 1e-9 <= r.u[1] <= 0.0
+    assert r.levels[0].residual <= 1e-9 + 1e-12  # within the guarantee
+
+
+@pytest.mark.parametrize("c, rho, M, reach", [
+    (1.0, 1.0, 1.0, True),  # a level met exactly (r = 0): PRIORITY_ABS s + ZERO_ROW
+    (10.0, 1.0, 1.0, True),  # s is the rows' size,
+    (1e-3, 100.0, 1.0, True),  # the zero-row part grows as sqrt(weights)
+    (1e-3, 1.0, 50.0, True),  # and as the box's size
+    (1.0, 1.0, 1.0, False),  # a level left with r = 1: PRIORITY_REL r on top
+])
+@pytest.mark.parametrize("factor", [0.9, 1.1])
+def test_a_lower_level_may_raise_a_higher_one_by_the_guarantee_and_no_more(monkeypatch, c, rho, M, reach, factor):
+    """Level 1 is met as it is, level 2 (c u1 >= c M, or c (M + 1) out of the box [-M, M]^2)
+    ends at u1 = M with residual r, and level 3's solver is made to move u1 down: by 0.9 of
+    the guarantee PRIORITY_ABS s + PRIORITY_REL r + ZERO_ROW sqrt(sum rho) max(1, |bounds|)
+    (s = sqrt(sum rho |a|^2)) its command is kept, by 1.1 refused (u stays level 2's)."""
+    best = 0.0 if reach else np.sqrt(rho) * c
+    bound = (hqp_module.PRIORITY_ABS * np.sqrt(rho) * c + hqp_module.PRIORITY_REL * best
+             + hqp_module.ZERO_ROW * np.sqrt(rho) * max(1.0, M))
+    d = factor * bound / (np.sqrt(rho) * c)  # the move of u1 that raises level 2 by factor * bound
+    levels = [[interval("side", [[0.0, 1.0]], -0.5, 0.5)],
+              [interval("far", [[c, 0.0]], c * (M if reach else M + 1.0), np.inf, rho)],
+              [track("user", [0.0, 0.2])]]
+    real, calls = hqp_module._solve, []
+
+    def third_level_moved(P, q, G, h, solver, initvals):
+        x = real(P, q, G, h, solver, initvals)
+        calls.append(solver)
+        if len(calls) == 2:  # level 1 is held without a solve: this is level 3's
+            x = x.copy()
+            x[0] -= d
+        return x
+
+    monkeypatch.setattr(hqp_module, "_solve", third_level_moved)
+    r = solve_hqp(levels, -M * np.ones(2), M * np.ones(2), fallback=())
+    if factor < 1:
+        assert r.ok and r.truncated_at is None and r.solved_by == ("held", "quadprog", "quadprog")
+        np.testing.assert_allclose(r.u, [M - d, 0.2], atol=1e-9)
+    else:
+        assert r.status == "truncated: level 3: quadprog's solution raises level 2's residual beyond the guarantee"
+        assert r.truncated_at == 3 and r.solved_by == ("held", "quadprog", "")
+        np.testing.assert_allclose(r.u, [M, 0.0], atol=1e-9)
+        assert r.levels[1].residual == pytest.approx(best, abs=1e-9)
+
+
+def test_a_zero_row_changes_no_problem_below_it():
+    """A zero row added to a level (met as it is, so held without a solve) holds nothing: the
+    problem of the level below is the very same."""
+    row, zero = interval("row", [[1.0, 1.0]], -0.5, 0.5), interval("zero", [[0.0, 0.0]], -1.0, 1.0)
+    below = [equality("user", [[1.0, 2.0]], [0.3])]
+    traces = []
+    for level in ([row], [row, zero]):
+        trace = []
+        r = solve_hqp([level, below], *BOX, trace=trace, fallback=())
+        assert r.ok and r.solved_by == ("held", "quadprog") and [t[-1] for t in trace] == [False, True]
+        traces.append(trace[1])
+    for a, b in zip(*traces):
+        np.testing.assert_array_equal(a, b)
