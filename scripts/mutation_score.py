@@ -13,8 +13,8 @@ What it does:
    and runs only TESTS (``pytest_add_cli_args_test_selection``); every other top-level entry of
    the copy goes in ``also_copy`` so no test can import the live working tree through the
    editable install;
-3. runs ``python -m mutmut run`` there with ``CI=true``, which makes tests/conftest.py load the
-   Hypothesis ``ci`` profile (derandomised, hence no example database, so one mutant's failing
+3. runs ``python -m mutmut run`` there with ``HYPOTHESIS_EXPLORE`` unset, so tests/conftest.py
+   loads the Hypothesis ``ci`` profile (derandomised, hence no example database, so one mutant's failing
    examples cannot be replayed against another and two runs see the same examples), and
    ``PYTHONHASHSEED=0``;
 4. reads mutmut's result file (``mutants/MODULE.meta``) and prints one JSON object: module,
@@ -221,6 +221,7 @@ def run_mutmut(root: Path, max_children: int, log: Path) -> int:
     env.update(CI="true", PYTHONHASHSEED="0", PYTHONDONTWRITEBYTECODE="1")
     env.pop("PYTHONPATH", None)
     env.pop("HYPOTHESIS_PROFILE", None)
+    env.pop("HYPOTHESIS_EXPLORE", None)  # the derandomised profile: every mutant sees the same examples
     cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(max_children)]
     with open(log, "w", encoding="utf-8") as out:
         done = subprocess.run(cmd, cwd=root, env=env, stdout=out, stderr=subprocess.STDOUT)
