@@ -206,7 +206,10 @@ class SharedController:
         safe stop uses until the next state arrives."""
         self.u_prev = u
         if self._state is not None:
-            self._state = self.robot.integrate(self._state, u, dt)
+            try:
+                self._state = self.robot.integrate(self._state, u, dt)
+            except (ValueError, ArithmeticError):  # a state the model cannot carry (a bicycle's
+                self._state = None  # wheels at 90 degrees): nothing to predict until the next one
 
     def _safe(self, dt: float, fault: str, faults: list[str] | None = None) -> Command:
         if self._state is None and self.robot.needs_state:

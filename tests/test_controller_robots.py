@@ -131,3 +131,16 @@ def test_modes_written_for_the_unicycle_refuse_other_robots():
             continue
         with pytest.raises(ValueError, match="is for unicycle, not planar_arm"):
             SharedController(ControllerConfig(task=task, mode=name), PlanarArm())
+
+
+def test_a_state_the_model_cannot_integrate_never_escapes_the_loop():
+    """A bicycle told its wheels are at 1.6 rad (past 90 degrees): its exact flow refuses to
+    integrate, and the controller must still answer every tick within level 0."""
+    robot = Bicycle()
+    ctrl = SharedController(ControllerConfig(task="navigation", mode="none"), robot)
+    state = np.array([0.0, 0.0, 0.0, 1.6])
+    for k in range(3):
+        cmd = ctrl.step(Observation(t=0.05 * k, v_op=np.array([0.5, 0.0]), joystick_t=0.05 * k,
+                                    state=state if k < 2 else None))
+        assert np.isfinite(cmd.u).all()
+    assert cmd.faults == ("missing_robot_state",)
