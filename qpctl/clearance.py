@@ -15,14 +15,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .features.corridor import CorridorFeatures
-from .frames import ROBOT_JACOBIAN, Mount
+from .frames import UNICYCLE_PLANAR, Mount
 from .robots import Footprint
 
 Array = NDArray[np.float64]
-
-# u -> the planar body twist (vx, vy, omega) of the unicycle (6.7): the default map of every
-# rate below; a robot's own is :func:`qpctl.robots.planar_twist`
-UNICYCLE_PLANAR = ROBOT_JACOBIAN[[0, 1, 5]]
 
 
 @dataclass(frozen=True)

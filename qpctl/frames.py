@@ -47,6 +47,10 @@ def mount_rotation(theta: float) -> Array:
 
 # robot Jacobian (6.7): u = (v, omega) -> twist (v, 0, 0, 0, 0, omega) in F_r, (3.2)
 ROBOT_JACOBIAN = np.array([[1.0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 1.0]]).T
+# the rows of a twist that a planar body moves along, (vx, vy, omega), and the unicycle's map
+# from u to them: the default of every planar rate (a robot's own: qpctl.robots.planar_twist)
+PLANAR_ROWS = [0, 1, 5]
+UNICYCLE_PLANAR = ROBOT_JACOBIAN[PLANAR_ROWS]
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .features.corridor import CorridorFeatures, corridor_jacobian
 from .features.doorpost import DoorpostFeature, doorpost_jacobian
-from .frames import ROBOT_JACOBIAN, Mount
+from .frames import PLANAR_ROWS, ROBOT_JACOBIAN, Mount
 
 Array = NDArray[np.float64]
 
@@ -115,7 +115,7 @@ def doorpost_task(f: DoorpostFeature, mount: Mount, lam: float, phi_star: float,
                   twist: Array = ROBOT_JACOBIAN) -> Task:
     """The doorpost bearing: (phi_dot - phi_dot*) = -lambda (phi_d - phi_d*), one row of (3.23)
     (minus the row of d phi_d*/du of (3.24)-(3.26) when given)."""
-    row = doorpost_jacobian(f, mount, twist[[0, 1, 5]])[0]
+    row = doorpost_jacobian(f, mount, twist[PLANAR_ROWS])[0]
     if rate_row is not None:
         row = row - np.ravel(rate_row)
     return equality("doorpost", row[None, :], np.array([-lam * (f.phi_d - phi_star)]), gain=lam)

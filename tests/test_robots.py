@@ -4,8 +4,6 @@ keeps joints and steering inside their limits."""
 
 from __future__ import annotations
 
-import inspect
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -22,8 +20,6 @@ from qpctl.task import interval, track
 
 NAMES = sorted(ROBOTS)
 seeds = st.integers(0, 2**32 - 1)
-HAS_COUPLED = "coupled" in inspect.signature(solve_hqp).parameters
-NO_COUPLED = "solve_hqp has no keyword `coupled=(G, h)` for level-0 coupled rows yet (the lead is adding it)"
 
 
 # -- random robots, states and commands (all through a seeded numpy Generator) --------------
@@ -404,7 +400,6 @@ def test_hqp_over_each_robots_level0_box(name, seed):
     np.testing.assert_allclose(solve_hqp([[inactive], [user]], L.lo, L.hi).u, clipped, atol=1e-9)
 
 
-@pytest.mark.skipif(not HAS_COUPLED, reason=NO_COUPLED)
 @settings(max_examples=200)
 @given(seed=seeds)
 def test_hqp_with_the_wheel_rows_as_coupled_level0(seed):

@@ -15,10 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..frames import ROBOT_JACOBIAN, Mount
-
-# u -> the planar body twist (vx, vy, omega) of the unicycle: the default of the rows below
-_UNICYCLE_PLANAR = ROBOT_JACOBIAN[[0, 1, 5]]
+from ..frames import UNICYCLE_PLANAR, Mount
 
 Array = NDArray[np.float64]
 
@@ -75,7 +72,7 @@ def doorpost_from_image(x_p: float, y_p: float, h: float, ident: int = 0) -> Doo
     return DoorpostFeature(phi_d=phi, r=float(h / (y_p * np.cos(phi))), ident=ident)
 
 
-def _r_row(phi: float, mount: Mount, planar: Array = _UNICYCLE_PLANAR) -> Array:
+def _r_row(phi: float, mount: Mount, planar: Array = UNICYCLE_PLANAR) -> Array:
     """dr/du, (A.11): in the body twist (vx, vy, omega) it is
     [-cos a, sin a, l sin a + w cos a] with a = phi_d - theta_2, times ``planar`` (u -> twist)."""
     a = phi - mount.theta
@@ -83,7 +80,7 @@ def _r_row(phi: float, mount: Mount, planar: Array = _UNICYCLE_PLANAR) -> Array:
     return np.array([-c, s, mount.l * s + mount.w * c]) @ planar
 
 
-def doorpost_jacobian(f: DoorpostFeature, mount: Mount, planar: Array = _UNICYCLE_PLANAR) -> Array:
+def doorpost_jacobian(f: DoorpostFeature, mount: Mount, planar: Array = UNICYCLE_PLANAR) -> Array:
     """2 x m Jacobian: rows (phi_d, r), columns u ((v, omega) by default; ``planar`` maps u to
     the body twist (vx, vy, omega), :func:`qpctl.robots.planar_twist`).
 
@@ -118,7 +115,7 @@ def desired_bearing(r: float, m: float, theta: float, circular: bool = False) ->
     return float(theta + np.arcsin(min(m / r, 1.0)))
 
 
-def desired_bearing_rate_row(f: DoorpostFeature, mount: Mount, m: float, planar: Array = _UNICYCLE_PLANAR) -> Array:
+def desired_bearing_rate_row(f: DoorpostFeature, mount: Mount, m: float, planar: Array = UNICYCLE_PLANAR) -> Array:
     """1 x m row d(phi_d*)/du, columns u ((v, omega) by default), of (3.24)-(3.26).
 
     r > m: d/dt arcsin(m/r) = -m r_dot / (r sqrt(r^2 - m^2)) (3.24), with r_dot of (A.11); this

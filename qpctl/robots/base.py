@@ -16,6 +16,7 @@ import numpy as np
 import quadprog
 from numpy.typing import ArrayLike, NDArray
 
+from ..frames import PLANAR_ROWS
 from .limits import Limits
 
 Array = NDArray[np.float64]
@@ -245,11 +246,8 @@ def check_rest_allowed(name: str, u_min: Array, u_max: Array) -> None:
         raise ValueError(f"{name}: the velocity bounds must contain 0 (rest)")
 
 
-# the rows of a 6-vector twist that a planar body moves along: (vx, vy, omega)
-PLANAR = [0, 1, 5]
-
 
 def planar_twist(robot: RobotModel, state: ArrayLike | None) -> Array:
     """3 x m: u -> the planar body twist (vx, vy, omega) in the robot frame, the rows of
     :meth:`RobotModel.twist` that clearances and feature Jacobians of a base use."""
-    return robot.twist(state)[PLANAR]
+    return robot.twist(state)[PLANAR_ROWS]

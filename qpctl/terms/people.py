@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..clearance import UNICYCLE_PLANAR, disc_clearance
+from ..clearance import disc_clearance
+from ..frames import UNICYCLE_PLANAR
 from ..laws import social_constraint
 from ..robots import Footprint
 from .base import SAFETY, Rows

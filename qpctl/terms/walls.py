@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..clearance import UNICYCLE_PLANAR, WallClearance, wall_clearance, wall_clearance_at
+from ..clearance import WallClearance, wall_clearance, wall_clearance_at
 from ..features.corridor import CorridorFeatures, usable
-from ..frames import Mount
+from ..frames import UNICYCLE_PLANAR, Mount
 from ..robots import Footprint
 from ..task import barrier_constraint
 from .base import SAFETY, Rows
