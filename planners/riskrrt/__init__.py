@@ -1,12 +1,17 @@
 """Risk-RRT (thesis 5.3.3, Algorithm 1; Fulgenzi et al. 2010, Rios-Martinez et al. 2011): the
-prediction of people over the horizon and the risk of a footprint pose at a time. The tree itself
-comes later.
+prediction of people over the horizon, the risk of a footprint pose at a time, the tree and its
+tracking.
 
 * ``prediction``: tracked ``People`` -> ``Prediction`` (Gaussian positions per time step), by
   constant velocity with growing uncertainty or by the social force (``social_force``) among walls.
 * ``risk``: P_collision with each predicted person (``gaussian_polygon``), the personal and
   interaction spaces as virtual obstacles (``social_maximum``), the static test (``walls``), and a
   branch's probability of success.
+* ``planner``: the tree grown with OMPL's control RRT (edges of ``motion``, nodes and the best
+  branch in ``tree``, an early bound in ``bound``), a :class:`planners.base.Planner`.
+* ``tracking``: the Kanayama et al. 1991 law that turns the branch into references within the bounds.
+
+``planner`` and ``tracking`` are imported from their modules (``planner`` needs OMPL).
 """
 
 from .gaussian_polygon import gaussian_polygon_mass, grown_footprint

@@ -1,0 +1,197 @@
+"""The Risk-RRT tree's nodes, their probability of success and the best branch (thesis 5.3.3,
+Algorithm 1: "trajectory = Choose best trajectory in Tree").
+
+``NodeTable`` records every node the propagator creates (``planners.riskrrt.planner``): its parent,
+the commanded velocity of its edge, its time and the slot ends of the edge
+(``planners.riskrrt.motion``). Node 0 is the root (the robot now). The risk of new nodes is
+evaluated in batches (``evaluate``): one numpy call of ``planners.riskrrt.risk`` costs about as much
+for one pose as for a hundred, so a node at a time would cap the tree at a few hundred nodes per
+second. A node's probability of collision is
+
+    P_node = 1 - (1 - P_static,slots) (1 - P_risk),
+
+P_risk the risk of its end pose at its time (people, personal and interaction spaces, static
+obstacles: ``risk.node_risk``) and P_static,slots 1 when the footprint meets a static obstacle at any
+earlier slot end of its edge, so that no wall is passed between nodes (to within a slot's motion).
+A node whose P_node exceeds ``max_node_risk`` counts as in collision (P_node = 1, ``capped``): with
+the default 0.5 and the social weight 1, that is a node inside a personal space (where the model
+exceeds half its peak, the space's boundary) or an O-space, which 5.3.3 treats as virtual
+obstacles. Its probability of success is its parent's times (1 - P_node) (``risk.child_success``),
+so it never grows along a branch; the root's is 1 (where the robot is, it is).
+
+The best branch ends at the node of least
+
+    J = d / d_ref + w_risk (1 - S) + w_rot |theta - theta_goal| / pi,                       (J)
+
+d the node's distance to the goal, d_ref = max(the root's distance, the goal tolerance), S its
+probability of success, the rotation term only for a goal with a heading. It is the reference
+implementation's node weight 1 / (social_weight risk + normalised distance + rotation term) inverted
+(``../shared/notes/peers.md``), with the papers' 1 - S ([FSLT10], [RMSL11]) in place of its maximum
+occupancy. The defaults (``Weights``): w_rot = 0.5, the reference implementation's rotation weight,
+and w_risk = 1, one unit of normalised distance for one unit of failure probability (its social
+weight 0.1 multiplies a maximum occupancy along the branch; a product of (1 - P) over 0.3 s nodes
+falls much faster, and at 0.1 a branch crossing a personal space would beat a safe one that stops
+halfway). Only nodes with S >= ``min_success`` compete; staying is one of them, as the branch that
+brakes and stands until the horizon (the planner seeds it), so that staying is judged by its own
+risk. With no node alive, the root is chosen (the plan is then a brake).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .motion import Slot
+from .risk import child_success, combined_collision
+
+Array = NDArray[np.float64]
+
+# (end poses (N, 3), times (N,), earlier slot ends (N, S - 1, 3)) -> P_node (N,)
+RiskOfNodes = Callable[[Array, Array, Array], Array]
+
+
+@dataclass(frozen=True)
+class Goal:
+    """Where to: ``position`` (2,), ``heading`` (None: any), reached within ``tolerance`` [m]."""
+
+    position: Array
+    heading: float | None
+    tolerance: float
+
+    @classmethod
+    def of(cls, goal, tolerance: float) -> Goal:
+        g = np.asarray(goal, dtype=float).reshape(-1)
+        if g.size not in (2, 3) or not np.all(np.isfinite(g)):
+            raise ValueError("risk-rrt: the goal must be a finite (x, y) or (x, y, theta)")
+        return cls(g[:2].copy(), None if g.size == 2 else float(g[2]), float(tolerance))
+
+
+@dataclass(frozen=True)
+class Weights:
+    """The weights of (J): ``risk`` w_risk on 1 - S, ``rotation`` w_rot on the heading error."""
+
+    risk: float = 1.0
+    rotation: float = 0.5
+
+
+@dataclass(frozen=True)
+class Branch:
+    """The chosen branch: node ``times`` (K+1,) from the root, node ``success`` (K+1,), its end's
+    ``cost`` J and ``distance`` to the goal; per slot, ``commands`` (n, 2) and ``poses`` (n+1, 3),
+    ``node_commands`` (K, 2) the commanded velocity of each edge (what seeding replays)."""
+
+    times: Array
+    success: Array
+    cost: float
+    distance: float
+    commands: Array
+    poses: Array
+    node_commands: Array
+
+    @property
+    def depth(self) -> int:
+        return int(self.times.size - 1)
+
+
+class NodeTable:
+    """Nodes of one planning cycle (module docstring). Ids are indices; 0 is the root."""
+
+    def __init__(self, root: Slot, slots: int) -> None:
+        self.parent: list[int] = [-1]
+        self.command: list[tuple[float, float]] = [(root[3], root[4])]
+        self.time: list[float] = [0.0]
+        self.ends: list[list[Slot]] = [[root] * slots]
+        self.success = np.ones(64)
+        self.evaluated = 1
+
+    def __len__(self) -> int:
+        return len(self.parent)
+
+    def add(self, parent: int, command: tuple[float, float], time: float, ends: list[Slot]) -> int:
+        self.parent.append(parent)
+        self.command.append(command)
+        self.time.append(time)
+        self.ends.append(ends)
+        return len(self.parent) - 1
+
+    def known_success(self, node: int) -> float:
+        """The node's probability of success, NaN while not evaluated yet."""
+        return float(self.success[node]) if node < self.evaluated else math.nan
+
+    def end(self, node: int) -> Slot:
+        return self.ends[node][-1]
+
+    def evaluate(self, risk: RiskOfNodes) -> int:
+        """Evaluate the risk of every node added since the last call, in one batch; returns how many."""
+        a, b = self.evaluated, len(self.parent)
+        if b == a:
+            return 0
+        ends = np.asarray(self.ends[a:b], dtype=float)  # (n, S, 5)
+        p_node = risk(ends[:, -1, :3], np.asarray(self.time[a:b]), ends[:, :-1, :3])
+        if self.success.size < b:
+            self.success = np.concatenate([self.success, np.empty(max(b, 2 * self.success.size) - self.success.size)])
+        parent = np.asarray(self.parent[a:b])
+        known = np.zeros(b, dtype=bool)
+        known[:a] = True
+        pending = np.ones(b - a, dtype=bool)
+        while pending.any():  # a parent is older than its child: one pass per depth inside the batch
+            rows = np.flatnonzero(pending & known[parent])
+            self.success[a + rows] = child_success(self.success[parent[rows]], p_node[rows])
+            known[a + rows] = True
+            pending[rows] = False
+        self.evaluated = b
+        return b - a
+
+    def costs(self, nodes: NDArray[np.int64], goal: Goal, weights: Weights) -> Array:
+        """(J) of ``nodes`` (evaluated)."""
+        ends = np.array([self.end(int(i)) for i in nodes], dtype=float).reshape(-1, 5)
+        d = np.hypot(ends[:, 0] - goal.position[0], ends[:, 1] - goal.position[1])
+        root = self.end(0)
+        d_ref = max(math.hypot(root[0] - goal.position[0], root[1] - goal.position[1]), goal.tolerance)
+        j = d / d_ref + weights.risk * (1.0 - self.success[nodes])
+        if goal.heading is not None:
+            error = np.abs(np.remainder(ends[:, 2] - goal.heading + np.pi, 2 * np.pi) - np.pi)
+            j = j + weights.rotation * error / np.pi
+        return j
+
+    def best(self, nodes: NDArray[np.int64], goal: Goal, weights: Weights, min_success: float) -> int:
+        """The node of least (J) among ``nodes`` with S >= ``min_success``; the root when none is."""
+        nodes = np.asarray(nodes, dtype=np.int64)
+        alive = nodes[(nodes > 0) & (self.success[nodes] >= min_success)]
+        if alive.size == 0:
+            return 0
+        return int(alive[int(np.argmin(self.costs(alive, goal, weights)))])
+
+    def chain(self, node: int) -> list[int]:
+        """The ids from the root to ``node``."""
+        out = [node]
+        while out[-1] != 0:
+            out.append(self.parent[out[-1]])
+        return out[::-1]
+
+    def branch(self, node: int, goal: Goal, weights: Weights) -> Branch:
+        ids = self.chain(node)
+        slots = [s for i in ids[1:] for s in self.ends[i]]
+        root = self.end(0)
+        poses = np.array([root[:3]] + [s[:3] for s in slots], dtype=float)
+        commands = np.array([s[3:] for s in slots], dtype=float).reshape(-1, 2)
+        cost = float(self.costs(np.array([node]), goal, weights)[0])
+        end = self.end(node)
+        return Branch(times=np.array([self.time[i] for i in ids]), success=self.success[ids].copy(), cost=cost,
+                      distance=float(math.hypot(end[0] - goal.position[0], end[1] - goal.position[1])),
+                      commands=commands, poses=poses,
+                      node_commands=np.array([self.command[i] for i in ids[1:]], dtype=float).reshape(-1, 2))
+
+
+def node_collision(static_slots: Array, p_risk: Array) -> Array:
+    """P_node = 1 - (1 - P_static,slots) (1 - P_risk) (module docstring), (N,)."""
+    return combined_collision(static_slots, np.asarray(p_risk, dtype=float)[:, None])
+
+
+def capped(p_node: Array, cap: float) -> Array:
+    """P_node, with 1 where it exceeds ``cap``: such a node is an obstacle (module docstring)."""
+    return np.where(np.asarray(p_node) > cap, 1.0, p_node)
