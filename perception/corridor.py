@@ -88,6 +88,13 @@ class CorridorResult:
         """rho_m = x_f cos(theta_m) + y_f sin(theta_m), (3.6)."""
         return float(self.x_f * np.cos(self.theta_m) + self.y_f * np.sin(self.theta_m))
 
+    def floor_lines(self) -> tuple[Array, ...]:
+        """The wall/floor boundaries seen (not inferred) as (2, 2) pixel arrays, the vanishing
+        point first: where door frames meet the floor (:func:`perception.doorposts.detect_doorposts`)."""
+        if not self.valid:
+            return ()
+        return tuple(b.px for b in (self.left, self.right) if b is not None and not b.inferred)
+
     def features(self) -> CorridorFeatures:
         """The controller's :class:`CorridorFeatures` (not seen when invalid)."""
         if not self.valid:

@@ -15,6 +15,18 @@ which places D to a fraction of a pixel), and
 
 from its normalised image coordinates P = (x_P, y_P).
 
+The foot is the floor contact. A skirting board (often darker than the wall), a plinth, or the
+far edge of the threshold seen through the opening is a wall line that ends at the post like the
+floor's edge, above it, and the post's edge may stop there; a foot there would leave phi_d
+right and make r too long by h / (h - z) for a line at height z. So the lines ending on the
+post's line a little below (up to ``MAX_LIFT``) are feet too, and the floor's edge is the lowest
+of those that run along the wall (a floor seam is broken where neighbouring tiles match). The
+edges of one frame (its moulding's two edges, the jamb's back edge seen through the opening)
+give one doorpost. Given the wall/floor boundaries found by the corridor pipeline (``floor``),
+a doorpost is also required to stand on one of them: verticals standing on anything else
+(a door leaf's free edge, furniture seen through the doorway, a notice on the wall) are not
+where a door frame meets the floor.
+
 Tracking. Each post is followed from frame to frame: detections are associated to the tracks
 by the predicted foot (gating), and a track that is not re-detected (the boundary hidden, a
 person in front) is followed by a moving-edges search [Bou89]: sample points along the
@@ -42,6 +54,7 @@ and phi_d from the line's column by (3.16).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import cv2
@@ -144,25 +157,65 @@ def boundary_ends(gray: NDArray[np.float32], foot: Array, far: Array, near: Arra
 
 def merge_verticals(segments: Segments, line_tol: float = 1.5, gap_tol: float = 15.0) -> Segments:
     """Join near-vertical segments lying on one image column (within ``line_tol`` px) with gaps
-    of at most ``gap_tol`` px: the pieces into which LSD cuts a low-contrast vertical edge.
-    (The general merge of :func:`perception.lines.merge_collinear` does this for any direction
-    at a quadratic cost; verticals only need a sort by column.)"""
+    of at most ``gap_tol`` px: the pieces into which LSD cuts a low-contrast vertical edge. The
+    joined segment runs from the top end of its highest piece to the bottom end of its lowest,
+    so that a post a little off the vertical (a photo's roll, a lens's residual distortion)
+    keeps its bottom end where the image has it. (The general merge of
+    :func:`perception.lines.merge_collinear` does this for any direction at a quadratic cost;
+    verticals only need a sort by column.)"""
     if len(segments) < 2:
         return segments
     e = segments.endpoints
     u = 0.5 * (e[:, 0] + e[:, 2])
     v0, v1 = np.minimum(e[:, 1], e[:, 3]), np.maximum(e[:, 1], e[:, 3])
+    ends = np.where((e[:, 1] <= e[:, 3])[:, None], e, e[:, [2, 3, 0, 1]])  # (top, bottom)
     order = np.lexsort((v0, np.round(u / line_tol)))
-    out: list[list[float]] = []
+    out: list[list] = []  # column (length-weighted), length, top end, bottom end
     for i in order:
-        if out and abs(out[-1][0] - u[i]) <= line_tol and v0[i] - out[-1][2] <= gap_tol:
+        if out and abs(out[-1][0] - u[i]) <= line_tol and v0[i] - out[-1][3][1] <= gap_tol:
             cur = out[-1]
-            w0, w1 = cur[2] - cur[1], v1[i] - v0[i]
-            cur[0] = (cur[0] * w0 + u[i] * w1) / max(w0 + w1, 1e-9)
-            cur[2] = max(cur[2], v1[i])
+            w = v1[i] - v0[i]
+            cur[0] = (cur[0] * cur[1] + u[i] * w) / max(cur[1] + w, 1e-9)
+            cur[1] += w
+            if v1[i] > cur[3][1]:
+                cur[3] = ends[i, 2:]
         else:
-            out.append([u[i], v0[i], v1[i]])
-    return Segments(np.array([[c, a, c, b] for c, a, b in out]))
+            out.append([u[i], v1[i] - v0[i], ends[i, :2], ends[i, 2:]])
+    return Segments(np.array([[*top, *bottom] for _, _, top, bottom in out]))
+
+
+# The highest edge above the floor at which a doorpost's line may stop on the wall: the top of
+# a skirting board (5-15 cm), of a plinth, or the far edge of a door's threshold seen through
+# the opening. A foot found there is moved down to the floor's edge below it: D is on the
+# floor (3.15), and a foot lifted to height z makes r of (3.17) too long by h / (h - z).
+MAX_LIFT = 0.2  # [m]
+# The widest door frame moulding (casing) on the wall around an opening: 5-10 cm in buildings,
+# 7 cm in sim.camera_sim. Two verticals on the wall's foot line closer than this are its edges.
+MOULDING = 0.12  # [m]
+
+
+@dataclass(frozen=True)
+class _Lines:
+    """The image and the segments the detector works on: the joined verticals first (``n_posts``
+    of them), then the non-steep segments the boundaries are taken from."""
+
+    gray: NDArray[np.float32]
+    endpoints: Array
+    lengths: Array
+    n_posts: int
+
+
+@dataclass(frozen=True)
+class _Foot:
+    """A candidate foot: the post and boundary segments (indices) it joins, its pixel, the
+    boundary's end near the post and far from it, and how clearly the boundary ends there."""
+
+    post: int
+    line: int
+    px: Array
+    near: Array
+    far: Array
+    clarity: float
 
 
 def detect_doorposts(
@@ -178,6 +231,12 @@ def detect_doorposts(
     reach: float = 40.0,
     end_ratio: float = 0.35,
     min_height: float = 1.2,
+    max_lift: float = MAX_LIFT,
+    tau: float = 2.0,
+    prefer_lower: float = 0.5,
+    floor: Sequence[Array] = (),
+    floor_tol: float = np.deg2rad(1.0),
+    min_separation: float = 0.3,
 ) -> list[Doorpost]:
     """Doorposts of one image (the image variant, module docstring).
 
@@ -206,70 +265,236 @@ def detect_doorposts(
         post is below this share of its contrast before it, or when the wall side changes.
     min_height : float
         A post reaches at least this height (m) above the floor, or the image top.
+    max_lift : float
+        Height (m) up to which a foot found on a wall line is moved down to a line below it
+        that also ends at the post (:func:`_floor_contact`): the floor's edge under a skirting
+        board's top.
+    tau : float
+        A segment counts for the support of a foot's boundary line when its own line passes
+        within this distance (px) of the foot (:func:`_support`).
+    prefer_lower : float
+        A lower line is the floor's edge when its support is at least this share of the best
+        of those lines (a floor seam along the wall is a broken line).
+    floor : sequence of (2, 2) arrays
+        Wall/floor boundaries found otherwise (two pixels on each: the corridor's, from
+        :meth:`perception.corridor.CorridorResult.floor_lines`). When given, a doorpost is a
+        vertical whose foot lies on one of them where it ends (:func:`_floor_feet`): a door
+        frame meeting the floor; verticals standing on nothing else are not doorposts.
+    floor_tol : float
+        A post's bottom end lies on a floor line within this angle (rad) seen from the line's
+        first point (the vanishing point: the line's own angular error), or ``join`` px.
+    min_separation : float
+        Feet closer than this on the floor (m) are one doorpost (the edges of one frame's
+        moulding and jamb): the one nearest the opening is kept (:func:`_one_per_frame`).
 
     Returns
     -------
     list of Doorpost, by decreasing score, at most one per foot.
     """
-    g = (gray if gray.ndim == 2 else cv2.cvtColor(gray, cv2.COLOR_BGR2GRAY)).astype(np.float32)
-    vertical, _ = classify(segments, vertical_tol=vertical_tol)
-    steep = classify(segments, vertical_tol=np.deg2rad(15.0))[0]
-    # a low-contrast post comes out of LSD in pieces: join them before measuring its length
-    posts = merge_verticals(segments.subset(vertical), line_tol=1.5, gap_tol=15.0)
-    others = segments.endpoints[~vertical & ~steep]
-    segments = Segments(np.concatenate([posts.endpoints, others]))
-    vertical = np.arange(len(segments)) < len(posts)
-    nonvert = ~vertical
-    e, L = segments.endpoints, segments.lengths
-    horizon = camera.cy
-    bnd = np.flatnonzero(nonvert & (L >= min_boundary) & (np.minimum(e[:, 1], e[:, 3]) > horizon + 2))
-    found: list[tuple[int, float, Doorpost]] = []
-    for i in np.flatnonzero(vertical & (L >= min_post)):
+    lines = _detector_lines(gray, segments, vertical_tol)
+    e, L = lines.endpoints, lines.lengths
+    idx = np.arange(len(L))
+    bnd = np.flatnonzero((idx >= lines.n_posts) & (L >= min_boundary) & (np.minimum(e[:, 1], e[:, 3]) > camera.cy + 2))
+    found: list[tuple[Doorpost, bool, float]] = []
+    for i in np.flatnonzero((idx < lines.n_posts) & (L >= min_post)):
         a, b = e[i, :2], e[i, 2:]
         top, bot = (a, b) if a[1] < b[1] else (b, a)
-        if bot[1] <= horizon + 5:
+        if bot[1] <= camera.cy + 5:
             continue
-        for j in bnd:
-            q0, q1 = e[j, :2], e[j, 2:]
-            foot = _intersect(top, bot, q0, q1)
-            if foot is None or foot[1] <= horizon + 2 or abs(foot[0] - bot[0]) > join:
-                continue
-            drop = float(np.hypot(*(foot - bot)))
-            if drop > join and (drop > reach or foot[1] < bot[1]
-                                or edge_contrast(g, bot, foot - bot, drop) < 0.5 * edge_contrast(g, top, bot - top, float(L[i]))):
-                continue
-            near, far = (q0, q1) if np.hypot(*(q0 - foot)) < np.hypot(*(q1 - foot)) else (q1, q0)
-            d = foot - far
-            # the boundary may stop short of the post by the width of a door frame's moulding
-            if np.hypot(*(foot - near)) > gap or d @ (near - far) < 0:
-                continue
-            length = min(float(np.hypot(*(near - far))), 40.0)
-            ends, clarity = boundary_ends(g, foot, far, near, length, end_ratio)
-            if not ends:
-                continue
-            z = camera.mount.h / max((foot[1] - camera.cy) / camera.fy, 1e-9)
-            height = camera.mount.h - (top[1] - camera.cy) / camera.fy * z
-            if top[1] > 3 and height < min_height:
-                continue
-            feat = feature_from_foot(foot, camera, confidence=float(min(1.0, L[i] / 200.0) * clarity))
-            if not feat.valid:
-                continue
-            along = float(d @ (near - far)) / max(float(np.hypot(*(near - far))), 1e-9)
-            found.append((int(j), along, Doorpost(foot, top, np.array([far, foot]), int(np.sign(d[0])), feat,
-                                                  float(L[i] + L[j]))))
-    # on one boundary the doorpost is the vertical farthest along it: the opening's edge, not
-    # the outer edge of the frame's moulding
-    last: dict[int, tuple[float, Doorpost]] = {}
-    for j, along, p in found:
-        if j not in last or along > last[j][0]:
-            last[j] = (along, p)
-    found = [p for _, p in last.values()]
-    found.sort(key=lambda p: -p.score)
+        feet = [f for j in bnd if (f := _foot_on(lines, i, int(j), top, bot, camera.cy, join, gap, reach, end_ratio))]
+        foot = _floor_contact(lines, feet, bnd, top, bot, camera, max_lift, gap, end_ratio, tau, prefer_lower) if feet else None
+        if len(floor) and (foot is None or not _on_floor(foot.px, floor, join, floor_tol)):
+            # on the floor lines given, a foot found on the local segments, or else on them
+            feet = _floor_feet(lines, i, top, bot, floor, camera, join, max_lift, end_ratio, floor_tol)
+            foot = max(feet, key=lambda f: f.clarity) if feet else None
+        post = _doorpost(lines, foot, top, camera, min_height) if foot is not None else None
+        if post is not None:
+            found.append((post, bool(np.hypot(*(foot.px - bot)) <= join), float(np.hypot(*(foot.px - foot.near)))))
+    posts = _one_per_frame(sorted(found, key=lambda t: -t[0].score), camera.mount, min_separation)
     kept: list[Doorpost] = []
-    for p in found:
+    for p in posts:
         if all(np.hypot(*(p.foot - k.foot)) > 8.0 for k in kept):
             kept.append(p)
     return kept
+
+
+def _detector_lines(gray: NDArray, segments: Segments, vertical_tol: float) -> _Lines:
+    """The posts (verticals, joined: a low-contrast post comes out of LSD in pieces) and the
+    candidate boundaries (the segments far from vertical)."""
+    g = (gray if gray.ndim == 2 else cv2.cvtColor(gray, cv2.COLOR_BGR2GRAY)).astype(np.float32)
+    vertical, _ = classify(segments, vertical_tol=vertical_tol)
+    steep = classify(segments, vertical_tol=np.deg2rad(15.0))[0]
+    posts = merge_verticals(segments.subset(vertical), line_tol=1.5, gap_tol=15.0)
+    segs = Segments(np.concatenate([posts.endpoints, segments.endpoints[~vertical & ~steep]]))
+    return _Lines(g, segs.endpoints, segs.lengths, len(posts))
+
+
+def _foot_on(lines: _Lines, i: int, j: int, top: Array, bot: Array, horizon: float, join: float, gap: float,
+             reach: float, end_ratio: float) -> _Foot | None:
+    """The foot where post ``i`` (from ``top`` to ``bot``) meets boundary ``j``: their lines'
+    intersection, within ``join`` px of the post's bottom end (or up to ``reach`` below it
+    when the post's edge goes on there), where the boundary ends (:func:`_ending`)."""
+    g, e, L = lines.gray, lines.endpoints, lines.lengths
+    foot = _intersect(top, bot, e[j, :2], e[j, 2:])
+    if foot is None or foot[1] <= horizon + 2 or abs(foot[0] - bot[0]) > join:
+        return None
+    drop = float(np.hypot(*(foot - bot)))
+    if drop > join and (drop > reach or foot[1] < bot[1]
+                        or edge_contrast(g, bot, foot - bot, drop) < 0.5 * edge_contrast(g, top, bot - top, float(L[i]))):
+        return None
+    return _ending(lines, i, j, foot, gap, end_ratio)
+
+
+def _ending(lines: _Lines, i: int, j: int, foot: Array, gap: float, end_ratio: float) -> _Foot | None:
+    """The foot ``foot`` of post ``i`` on boundary ``j`` when the boundary comes to within
+    ``gap`` px of it (a door frame's moulding may interrupt the wall/floor edge just before the
+    post), points at it, and ends there (:func:`boundary_ends`)."""
+    q0, q1 = lines.endpoints[j, :2], lines.endpoints[j, 2:]
+    near, far = (q0, q1) if np.hypot(*(q0 - foot)) < np.hypot(*(q1 - foot)) else (q1, q0)
+    if np.hypot(*(foot - near)) > gap or (foot - far) @ (near - far) < 0:
+        return None
+    length = min(float(np.hypot(*(near - far))), 40.0)
+    ends, clarity = boundary_ends(lines.gray, foot, far, near, length, end_ratio)
+    return _Foot(i, j, foot, near, far, clarity) if ends else None
+
+
+def _floor_contact(lines: _Lines, feet: list[_Foot], bnd: NDArray[np.int64], top: Array, bot: Array,
+                   camera: PinholeCamera, max_lift: float, gap: float, end_ratio: float, tau: float,
+                   prefer_lower: float) -> _Foot:
+    """The foot of the post on the floor, from its ``feet`` (one per boundary it meets).
+
+    The post's edge may stop at a wall line above the floor that ends at the post like the
+    floor's edge: a skirting board's top (a dark board against a dark frame), a plinth's, or
+    the far edge of a threshold seen through the opening. So the lines that end on the post's
+    line below a foot, up to ``max_lift`` under it (a point at height z on the post's vertical
+    has v - c_y = (1 - z / h)(v_floor - c_y), c_y the horizon of the level camera of 3.1), are
+    feet too. A floor seam (along the wall or across it) and a threshold's edges are short or
+    broken where neighbouring tiles match, while the wall's foot runs along the whole wall:
+    the floor's edge is the lowest of the feet whose line's support (:func:`_support`) is at
+    least ``prefer_lower`` of the best's."""
+    e, L, cy = lines.endpoints, lines.lengths, camera.cy
+    cands = {f.line: f for f in feet}
+    for f in feet:
+        for j in bnd:
+            low = _intersect(top, bot, e[j, :2], e[j, 2:])
+            if (int(j) in cands or low is None or low[1] <= f.px[1] + 1.0
+                    or f.px[1] - cy < (1.0 - max_lift / camera.mount.h) * (low[1] - cy)):
+                continue
+            if (g := _ending(lines, f.post, int(j), low, gap, end_ratio)) is not None:
+                cands[int(j)] = g
+    support = {j: _support(e[bnd], L[bnd], f, tau) for j, f in cands.items()}
+    best = max(support.values())
+    strong = [f for j, f in cands.items() if support[j] >= prefer_lower * best]
+    lowest = max(f.px[1] for f in strong)
+    # both posts of a doorway stand on the wall's one foot line: of the pieces of that line,
+    # the post's own is the one ending nearest it
+    return min((f for f in strong if f.px[1] >= lowest - 1.5), key=lambda f: float(np.hypot(*(f.px - f.near))))
+
+
+def _support(ends: Array, lengths: Array, foot: _Foot, tau: float, angle_tol: float = np.deg2rad(4.0)) -> float:
+    """Total length of the segments ``ends`` (n x 4) on the line of ``foot``'s boundary: those
+    whose line passes within ``tau`` px of the foot and whose direction is within ``angle_tol``
+    of the boundary's (a short piece's own direction is the uncertain one)."""
+    d = ends[:, 2:] - ends[:, :2]
+    n = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)[:, None]
+    off = np.abs(np.einsum("ij,ij->i", foot.px - ends[:, :2], n))
+    b = foot.near - foot.far
+    cos = np.abs(d @ b) / np.maximum(np.hypot(d[:, 0], d[:, 1]) * np.hypot(*b), 1e-12)
+    return float(lengths[(off <= tau) & (cos >= np.cos(angle_tol))].sum())
+
+
+def _on_floor(px: Array, floor: Sequence[Array], join: float, floor_tol: float) -> bool:
+    """Whether the pixel ``px`` lies on one of the ``floor`` lines, within ``join`` px or the
+    angle ``floor_tol`` seen from the line's first point (the vanishing point)."""
+    for line in floor:
+        p0, p1 = np.asarray(line, dtype=float)
+        d = (p1 - p0) / max(float(np.hypot(*(p1 - p0))), 1e-12)
+        q = px - p0
+        if abs(q[0] * d[1] - q[1] * d[0]) <= max(join, float(np.hypot(*q)) * np.tan(floor_tol)):
+            return True
+    return False
+
+
+def _floor_feet(lines: _Lines, i: int, top: Array, bot: Array, floor: Sequence[Array], camera: PinholeCamera,
+                join: float, max_lift: float, end_ratio: float, floor_tol: float, length: float = 40.0) -> list[_Foot]:
+    """The feet of post ``i`` on the given floor lines: the intersection of the post's line
+    with a floor line, the post's bottom end on it (within ``join`` px or the line's angular
+    error ``floor_tol`` seen from its first point) or lifted above it by a board or plinth up
+    to ``max_lift`` (the relation of :func:`_floor_contact`), where the line ends
+    (:func:`boundary_ends`, on whichever side the wall is). Each foot's boundary is ``length``
+    px of the floor line on the wall's side, and its ``line`` is -1 - the floor line's index."""
+    cy, h = camera.cy, camera.mount.h
+    out = []
+    for k, line in enumerate(floor):
+        p0, p1 = np.asarray(line, dtype=float)
+        foot = _intersect(top, bot, p0, p1)
+        if foot is None or foot[1] <= cy + 2:
+            continue
+        # the floor line's own angular error, seen at the foot, or join px
+        tol = max(join, float(np.hypot(*(foot - p0))) * np.tan(floor_tol))
+        lifted = bot[1] - cy >= (1.0 - max_lift / h) * (foot[1] - cy)
+        if bot[1] > foot[1] + tol or (bot[1] < foot[1] - tol and not lifted):
+            continue
+        d = (p1 - p0) / max(float(np.hypot(*(p1 - p0))), 1e-12)
+        for side in (1.0, -1.0):
+            far, near = foot - side * length * d, foot - side * d
+            ends, clarity = boundary_ends(lines.gray, foot, far, near, length, end_ratio)
+            if ends:
+                out.append(_Foot(i, -1 - k, foot, near, far, clarity))
+                break
+    return out
+
+
+def _one_per_frame(posts: list[tuple[Doorpost, bool, float]], mount: Mount, min_separation: float,
+                   moulding: float = MOULDING, tau: float = 2.0) -> list[Doorpost]:
+    """One doorpost of those whose feet are closer than ``min_separation`` m on the floor (F_r,
+    by :func:`foot_in_robot`): the edges of one door frame. ``posts`` pairs each with whether
+    its vertical reaches its foot (its bottom end within ``join`` px of it, not bridged) and
+    the distance (px) from its foot to the end of the boundary segment it ends.
+
+    Of two feet on one wall line (within ``tau`` px of the other's boundary): closer than
+    ``moulding`` m, the two edges of a frame's moulding, of which the opening's is the one
+    farther along the line from the wall's side; farther apart, the opening's edge and the
+    back edge of the jamb, seen through the opening at a grazing angle and standing on the
+    line's extension past it: the one whose vertical reaches the line, then the one where the
+    line's segment ends. Of a foot on the wall line and one behind it, the nearer, as in
+    :func:`nearest_apart`."""
+    kept: list[tuple[Doorpost, bool, float, Array]] = []
+    for p, reaches, past in posts:
+        foot = foot_in_robot(p.feature, mount)
+        clash = next((k for k, (*_, f) in enumerate(kept) if np.hypot(*(foot - f)) < min_separation), None)
+        if clash is None:
+            kept.append((p, reaches, past, foot))
+            continue
+        q, q_reaches, q_past, q_foot = kept[clash]
+        d = (q.foot - q.boundary[0]) / max(float(np.hypot(*(q.foot - q.boundary[0]))), 1e-9)
+        off = p.foot - q.foot
+        if abs(off[0] * d[1] - off[1] * d[0]) > tau:
+            better = p.feature.r < q.feature.r
+        elif np.hypot(*(foot - q_foot)) < moulding:
+            better = off @ d > 0
+        else:
+            better = reaches > q_reaches or (reaches == q_reaches and past < q_past)
+        if better:
+            kept[clash] = (p, reaches, past, foot)
+    order = {id(t[0]): k for k, t in enumerate(posts)}
+    return sorted((t[0] for t in kept), key=lambda p: order[id(p)])
+
+
+def _doorpost(lines: _Lines, foot: _Foot, top: Array, camera: PinholeCamera, min_height: float) -> Doorpost | None:
+    """The doorpost of ``foot`` (phi_d, r by (3.16)-(3.17)) if the post reaches ``min_height``
+    above the floor (or the image top)."""
+    z = camera.mount.h / max((foot.px[1] - camera.cy) / camera.fy, 1e-9)
+    height = camera.mount.h - (top[1] - camera.cy) / camera.fy * z
+    if top[1] > 3 and height < min_height:
+        return None
+    L = lines.lengths
+    feat = feature_from_foot(foot.px, camera, confidence=float(min(1.0, L[foot.post] / 200.0) * foot.clarity))
+    if not feat.valid:
+        return None
+    d = foot.px - foot.far
+    return Doorpost(foot.px, top, np.array([foot.far, foot.px]), int(np.sign(d[0])), feat,
+                    float(L[foot.post] + np.hypot(*(foot.near - foot.far))))
 
 
 def moving_edges(gray: NDArray[np.float32], p0: Array, p1: Array, polarity: float, search: int = 6,
@@ -623,19 +848,56 @@ def doorposts_from_depth(
 
 def draw_doorposts(image: NDArray, posts: list[Doorpost] | tuple[Doorpost, ...]) -> NDArray:
     """A copy of ``image`` (BGR) with each doorpost's line (yellow), its boundary (purple) and
-    its foot D (red), as in figure 3.14's doorpost views."""
+    its foot D (red), as in figure 3.14's doorpost views, and its (r, phi_d) label, placed
+    clear of the other labels (:func:`place_labels`) with a leader line when moved off its
+    foot."""
     out = image.copy() if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
     k = max(out.shape[1] / 640.0, 1.0)
     t = int(round(2 * k))
+    font, scale, thick = cv2.FONT_HERSHEY_SIMPLEX, 0.45 * k, max(1, t // 2)
     pt = lambda q: (int(round(q[0])), int(round(q[1])))  # noqa: E731
+    texts = [f"r={p.feature.r:.2f} phi={np.rad2deg(p.feature.phi_d):.1f}" for p in posts]
+    boxes = [cv2.getTextSize(s, font, scale, thick) for s in texts]
+    sizes = np.array([(w, h + b) for (w, h), b in boxes], dtype=float)
+    anchors = np.array([p.foot for p in posts], dtype=float).reshape(-1, 2) + [6 * k, -6 * k]
+    corners = place_labels(anchors, sizes, out.shape[1], out.shape[0], gap=2 * k)
     for p in posts:
         cv2.line(out, pt(p.foot), pt(p.top), (0, 220, 255), t, cv2.LINE_AA)
         cv2.line(out, pt(p.boundary[0]), pt(p.boundary[1]), (200, 0, 160), t, cv2.LINE_AA)
         cv2.circle(out, pt(p.foot), int(5 * k), (0, 0, 255), t, cv2.LINE_AA)
-        cv2.putText(out, f"r={p.feature.r:.2f} phi={np.rad2deg(p.feature.phi_d):.1f}",
-                    (pt(p.foot)[0] + int(6 * k), pt(p.foot)[1] - int(6 * k)),
-                    cv2.FONT_HERSHEY_SIMPLEX, 0.45 * k, (0, 0, 255), max(1, t // 2), cv2.LINE_AA)
+    for p, s, (w, h), (ax, ay), (x, y), ((_, th), _) in zip(posts, texts, sizes, anchors, corners, boxes):
+        if np.hypot(x - ax, y - (ay - h)) > 1.0:
+            cv2.line(out, pt(p.foot), pt((x, y + h / 2)), (0, 0, 255), max(1, t // 2), cv2.LINE_AA)
+        cv2.putText(out, s, pt((x, y + th)), font, scale, (0, 0, 255), thick, cv2.LINE_AA)
     return out
+
+
+def place_labels(anchors: Array, sizes: Array, width: int, height: int, gap: float = 2.0,
+                 steps: int = 40) -> Array:
+    """Top-left corners of labels of ``sizes`` (n x 2: width, height, px) that overlap neither
+    each other nor the image border: each label, in turn, at its ``anchors`` (the bottom-left
+    corner it is wanted at), else the nearest free place stepping up or down by its height
+    plus ``gap`` (then on the left of the anchor), up to ``steps`` steps each way; where none
+    is free, at the anchor."""
+    placed: list[Array] = []
+    out = np.zeros((len(anchors), 2))
+    for i, ((ax, ay), (w, h)) in enumerate(zip(np.asarray(anchors, float), np.asarray(sizes, float))):
+        tries = [(x0, ay - h + sign * n * (h + gap)) for n in range(steps + 1) for sign in (-1, 1)
+                 for x0 in (ax, ax - w - 2 * gap)]
+        free = [c for c in tries if _label_fits(np.array([c[0], c[1], c[0] + w, c[1] + h]), placed, width, height, gap)]
+        x, y = free[0] if free else (ax, ay - h)
+        out[i] = x, y
+        placed.append(np.array([x, y, x + w, y + h]))
+    return out
+
+
+def _label_fits(box: Array, placed: list[Array], width: int, height: int, gap: float) -> bool:
+    """Whether ``box`` (x0, y0, x1, y1) lies inside the image and ``gap`` px clear of every
+    box in ``placed``."""
+    if box[0] < 0 or box[1] < 0 or box[2] > width - 1 or box[3] > height - 1:
+        return False
+    return all(box[0] >= b[2] + gap or box[2] + gap <= b[0] or box[1] >= b[3] + gap or box[3] + gap <= b[1]
+               for b in placed)
 
 
 def associate(previous: tuple[DoorpostFeature, ...], current: list[DoorpostFeature], next_ident: int,

@@ -61,15 +61,16 @@ def sample_scene(rng: np.random.Generator) -> tuple[Scene, float]:
     return Scene(width=width, length=40.0, doors=tuple(doors)), door_x
 
 
-def corridor_case(rng, scene: Scene, mount: Mount, occluded: bool) -> dict:
+def corridor_case(rng, scene: Scene, mount: Mount, occluded: bool, skirting: str = "none", **boundary_kw) -> dict:
+    """One corridor-camera case; ``boundary_kw`` go to perception.corridor.boundary_lines."""
     cam = render_camera(mount)
     psi = float(rng.uniform(-0.35, 0.35))
     cy = float(rng.uniform(-0.3, 0.3) * scene.width)
     pose = robot_pose(mount, float(rng.uniform(1.0, 4.0)), cy, psi)
     occ = occluder_for_fraction(cam.width, cam.height, 0.3, rng) if occluded else None
-    fr = CorridorRenderer(cam, scene).render(pose, sample_appearance(rng), rng, occ)
+    fr = CorridorRenderer(cam, scene).render(pose, sample_appearance(rng, skirting), rng, occ)
     t0 = time.perf_counter()
-    res = extract_corridor(detect_segments(fr.image), cam, width=scene.width)
+    res = extract_corridor(detect_segments(fr.image), cam, width=scene.width, **boundary_kw)
     dt = time.perf_counter() - t0
     g = fr.corridor
     row = {"found": bool(res.valid), "ms": dt * 1e3, "truth_valid": bool(g.valid)}
@@ -79,7 +80,7 @@ def corridor_case(rng, scene: Scene, mount: Mount, occluded: bool) -> dict:
     return {"row": row, "frame": fr, "result": res}
 
 
-def door_case(rng, scene: Scene, door_x: float, mount: Mount, occluded: bool) -> dict:
+def door_case(rng, scene: Scene, door_x: float, mount: Mount, occluded: bool, skirting: str = "none") -> dict:
     cam = render_camera(mount)
     near = door_x - 0.45
     cam_x = float(near - rng.uniform(0.8, 3.0))
@@ -87,7 +88,7 @@ def door_case(rng, scene: Scene, door_x: float, mount: Mount, occluded: bool) ->
     cy = float(rng.uniform(-0.3, 0.3) * scene.width)
     pose = robot_pose(mount, cam_x, cy, psi)
     occ = occluder_for_fraction(cam.width, cam.height, 0.3, rng) if occluded else None
-    fr = CorridorRenderer(cam, scene).render(pose, sample_appearance(rng), rng, occ)
+    fr = CorridorRenderer(cam, scene).render(pose, sample_appearance(rng, skirting), rng, occ)
     t0 = time.perf_counter()
     posts = detect_doorposts(fr.image, detect_segments(fr.image), cam)
     dt = time.perf_counter() - t0

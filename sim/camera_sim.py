@@ -11,15 +11,18 @@ same pose (the features of (3.6)-(3.7) and (3.15)).
 
 Every surface is an axis-aligned rectangle; each pixel's ray is intersected with all of them at
 once (numpy), the nearest hit is shaded from its world coordinates (procedural textures,
-lighting that falls off down the corridor, per-frame gain), then a person-shaped occluder,
-optical blur and sensor noise are applied. The depth image holds the z-depth along the optical
-axis (a Kinect's convention, 4.2.5) with missing pixels (0) at depth edges and grazing angles.
+lighting that falls off down the corridor, per-frame gain, a skirting board along the walls'
+foot: none, dark or light, 5-15 cm, ending at the door frames), then a person-shaped occluder,
+optical blur and sensor noise are applied. The ground truth stays the wall/floor line and the
+doorposts' floor contact: a board's top is an edge the perception must not take for them. The
+depth image holds the z-depth along the optical axis (a Kinect's convention, 4.2.5) with
+missing pixels (0) at depth edges and grazing angles.
 Randomness only through the ``numpy.random.Generator`` passed in.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import cv2
@@ -36,8 +39,12 @@ from .world import Door, World
 Array = NDArray[np.float64]
 
 # materials (indices into Appearance.albedo)
-FLOOR, CEILING, WALL_L, WALL_R, TRIM, JAMB, ROOM, END, LAMP = range(9)
-N_MAT = 9
+FLOOR, CEILING, WALL_L, WALL_R, TRIM, JAMB, ROOM, END, LAMP, SKIRT = range(10)
+N_MAT = 10
+
+# the skirting boards of sample_appearance: none, darker than the wall, or light
+SKIRTINGS = ("none", "dark", "light")
+SKIRTING_HEIGHT = (0.05, 0.15)  # range of a board's height [m]
 
 
 def render_camera(mount: Mount, width: int = 640, height: int = 480) -> PinholeCamera:
@@ -129,10 +136,15 @@ class Appearance:
     pool: float  # amplitude of the light pools under the lamps
     noise: float  # sensor noise standard deviation [grey levels]
     blur: float  # optical blur sigma [px], 0: none
+    skirting: float = 0.0  # height [m] of the skirting board along the foot of the walls, 0: none
 
 
-def sample_appearance(rng: np.random.Generator) -> Appearance:
-    """A random appearance: wall, floor and frame colours, textures, exposure and noise."""
+def sample_appearance(rng: np.random.Generator, skirting: str = "none") -> Appearance:
+    """A random appearance: wall, floor and frame colours, textures, exposure and noise, and a
+    skirting board of kind ``skirting`` (:data:`SKIRTINGS`; its height and colour drawn after
+    everything else, so that "none" draws exactly what it drew before boards existed)."""
+    if skirting not in SKIRTINGS:
+        raise ValueError(f"skirting must be one of {', '.join(SKIRTINGS)}, not {skirting!r}")
     wall = rng.uniform(0.45, 0.9) * np.clip(1 + rng.normal(0, 0.12, 3), 0.6, 1.3)
     floor = rng.uniform(0.15, 0.55) * np.clip(1 + rng.normal(0, 0.2, 3), 0.5, 1.5)
     if abs(floor.mean() - wall.mean()) < 0.2:  # corridors are built with a visible floor/wall edge
@@ -152,7 +164,7 @@ def sample_appearance(rng: np.random.Generator) -> Appearance:
     albedo[ROOM] = room
     albedo[END] = wall * rng.uniform(0.6, 0.9)
     albedo[LAMP] = 1.4
-    return Appearance(
+    ap = Appearance(
         albedo=np.clip(albedo, 0.02, 1.5),
         floor_tile=float(rng.uniform(0.3, 0.6)),
         floor_contrast=float(rng.uniform(0.0, 0.12)),
@@ -166,6 +178,24 @@ def sample_appearance(rng: np.random.Generator) -> Appearance:
         noise=float(rng.uniform(1.0, 6.0)),
         blur=float(rng.uniform(0.0, 0.9)),
     )
+    if skirting == "none":
+        return ap
+    height = float(rng.uniform(*SKIRTING_HEIGHT))
+    albedo = ap.albedo.copy()
+    albedo[SKIRT] = np.clip(_skirting_albedo(skirting, float(albedo[FLOOR].mean()), rng), 0.02, 1.5)
+    return replace(ap, albedo=albedo, skirting=height)
+
+
+def _skirting_albedo(kind: str, floor: float, rng: np.random.Generator) -> Array:
+    """A board darker than the wall (painted wood, vinyl) or a light one (white paint), its
+    mean at least 0.15 from the floor's: as for the wall, a corridor's floor edge is built to be
+    seen (a board matching the floor would leave its top as the only edge, which no image of
+    that corridor could place lower)."""
+    b = rng.uniform(0.05, 0.3) if kind == "dark" else rng.uniform(0.85, 1.1)
+    if abs(b - floor) < 0.15:
+        b = floor - 0.15 if kind == "dark" and floor >= 0.19 else floor + 0.15
+    tint = np.clip(1 + rng.normal(0, 0.1, 3), 0.7, 1.3)
+    return b * tint / tint.mean()
 
 
 @dataclass(frozen=True)
@@ -340,6 +370,13 @@ class CorridorRenderer:
             on = wall & (np.sign(Y) == np.sign(d.wall_y))
             around = on & (X >= a - scene.trim) & (X <= b + scene.trim) & (Z <= scene.door_height + scene.trim)
             mat[around] = TRIM
+        if ap.skirting > 0:
+            # painted on the wall plane, ending at the door frames' moulding (which reaches the
+            # floor); a real board stands 1-2 cm proud of the wall, which changes tan(theta) of
+            # its top by 1-2 cm over the wall's lateral offset (~1-2 %), against h / (h - hs)
+            # (~6-23 %) for its height
+            board = np.isin(mat, (WALL_L, WALL_R, END)) & (Z <= ap.skirting)
+            mat[board] = SKIRT
         ceil = mat == CEILING
         lamp = ceil & (np.mod(X, ap.lamp_spacing) < 0.6) & (np.abs(Y) < 0.3)
         mat[lamp] = LAMP

@@ -66,7 +66,8 @@ def perceive_image(image: np.ndarray, camera: PinholeCamera, width: float | None
     img = cam.undistort_image(image)
     seg = detect_segments(img)
     res: CorridorResult = extract_corridor(seg, cam, width=width)
-    posts = detect_doorposts(img, seg, cam)
+    # a doorpost is where a door frame meets the floor: on the corridor's wall/floor boundaries
+    posts = detect_doorposts(img, seg, cam, floor=res.floor_lines())
     vp = res.vp
     row = {
         "valid": bool(res.valid),

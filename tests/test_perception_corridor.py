@@ -137,3 +137,45 @@ def test_rendered_frames_with_a_person_are_found(rendered_rows):
     rows = rendered_rows["occluded"]
     assert np.mean([r["found"] for r in rows]) >= 7 / 8
     assert np.median([r["theta_m"] for r in rows if "theta_m" in r]) <= 1.0
+
+
+@pytest.fixture(scope="module")
+def board_frames():
+    """14 clear frames per skirting board kind: the scenes and poses of the evaluation, each
+    case its own seed, so the kinds see the same corridors."""
+    frames = {}
+    for kind in ("dark", "light"):
+        frames[kind] = []
+        for k in range(14):
+            rng = np.random.default_rng([20, k])
+            scene, _ = EVAL.sample_scene(rng)
+            case = EVAL.corridor_case(rng, scene, CORRIDOR, False, kind)
+            frames[kind].append((case["row"], case["frame"], detect_segments(case["frame"].image)))
+    return frames
+
+
+@pytest.mark.parametrize("kind", ["dark", "light"])
+def test_rendered_frames_with_skirting_boards_meet_the_issue_targets(board_frames, kind):
+    """The targets of the clear frames hold with a board along the walls' foot (5-15 cm): the
+    boundaries found are the floor's edge, not the board's top."""
+    rows = [row for row, _, _ in board_frames[kind]]
+    assert all(r["found"] for r in rows)
+    assert np.median([r["x_f"] for r in rows]) <= 0.01
+    assert np.median([r["theta_m"] for r in rows]) <= 1.0
+    assert np.median([r["width"] for r in rows]) <= 0.03
+
+
+def test_a_dark_board_top_tilts_both_boundaries_unless_the_floor_edge_is_preferred(board_frames):
+    """What the board test above guards against: a selection without the plinth band and
+    without the preference for the lower line takes the dark board's top, a line at height z
+    with tan(theta) = o / ((h - z) cos psi): theta_l too large, theta_r too small, theta_m (3.7)
+    off by degrees. The default selection keeps the floor's edge."""
+    naive, default = [], []
+    for _, fr, seg in board_frames["dark"]:
+        for out, kw in ((naive, load_script("eval_skirting").NAIVE), (default, {})):
+            res = extract_corridor(seg, fr.camera, width=fr.width, **kw)
+            assert res.valid
+            out.append(np.rad2deg([res.theta_l - fr.theta_l, res.theta_r - fr.theta_r, res.theta_m - fr.corridor.theta_m]))
+    naive, default = np.array(naive), np.array(default)
+    assert np.median(naive[:, 0]) > 1.0 and np.median(naive[:, 1]) < -1.0 and np.median(np.abs(naive[:, 2])) > 1.0
+    assert np.all(np.median(np.abs(default), axis=0) < 0.2)

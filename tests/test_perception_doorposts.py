@@ -23,11 +23,13 @@ from perception.doorposts import (
     fill_holes,
     foot_in_robot,
     mean_shift_mode,
+    merge_verticals,
     moving_edges,
     nearest_apart,
+    place_labels,
     predict_feature,
 )
-from perception.lines import detect_segments
+from perception.lines import Segments, detect_segments
 from qpctl.features.doorpost import DoorpostFeature
 from qpctl.frames import Mount
 from qpctl.robots import Unicycle
@@ -294,3 +296,91 @@ def test_a_foot_just_behind_a_nearer_post_is_not_another_doorpost():
     tracks = [_tracked(cam, f, ident=f.ident).tracks[0] for f in feats]
     assert all(f.valid for f in feats)
     assert [t.ident for t in nearest_apart(tracks[::-1], DOOR, 0.3)] == [2, 0]
+
+
+# -- skirting boards (sim.camera_sim.SKIRTINGS): the foot is the floor contact --------------
+SKIRTING = load_script("eval_skirting")
+
+
+@pytest.fixture(scope="module")
+def board_doors():
+    """32 door-camera cases per board kind (each its own seed: the kinds see the same scenes;
+    the 90th percentile needs some 50 near detections): the near post's row of the evaluation
+    and every detection matched by bearing."""
+    out = {}
+    for kind in ("dark", "light"):
+        near, dets = [], []
+        for k in range(32):
+            rng = np.random.default_rng([7, k])
+            scene, door_x = EVAL.sample_scene(rng)
+            case = EVAL.door_case(rng, scene, door_x, DOOR, False, kind)
+            if "near" in case["rows"]:
+                near.append(case["rows"]["near"])
+            dets += SKIRTING.door_rows(case)
+        out[kind] = (near, dets)
+    return out
+
+
+@pytest.mark.parametrize("kind", ["dark", "light"])
+def test_rendered_frames_with_skirting_boards_meet_the_doorpost_targets(board_doors, kind):
+    near, _ = board_doors[kind]
+    found = [r for r in near if r["found"]]
+    assert len(found) >= 0.75 * len(near)
+    assert np.median([r["phi"] for r in found]) <= 0.5
+    assert np.median([r["r"] for r in found]) <= 0.03
+
+
+@pytest.mark.parametrize("kind", ["dark", "light"])
+def test_near_detections_have_r_within_5_percent_at_the_90th_percentile(board_doors, kind):
+    """Every detection within 1 deg of a doorpost less than 6 m away, not only the one nearest
+    the true foot: a foot on a board's top (r too long by h / (h - z), (3.17)), on the far edge
+    of the threshold or on a floor seam would count here with its confidence of 0.6-0.98."""
+    _, dets = board_doors[kind]
+    near = [abs(r["r_rel"]) for r in dets if r["matched"] and r["r_true"] < SKIRTING.NEAR]
+    assert len(near) >= 40
+    assert np.percentile(near, 90) < 0.05
+
+
+@pytest.mark.parametrize("seed", [10, 39])
+def test_a_post_whose_edge_stops_at_a_dark_board_gets_its_foot_on_the_floor(seed):
+    """A dark board against a dark frame: the post's edge in the image stops above the floor,
+    at the board's top (which ends at the frame like the floor's edge) or the far edge of the
+    threshold. The foot is moved down to the floor's edge below it. The detector before this
+    gave r 28 % too long on the first frame, h / (h - hs) for its 11 cm board (the board's
+    top), and 22 % on the second."""
+    scene = Scene(width=1.8, length=30.0, doors=(Door("right", 5.0, 0.9, -0.9),))
+    r = CorridorRenderer(render_camera(DOOR), scene)
+    ap = sample_appearance(np.random.default_rng(seed), "dark")
+    fr = r.render(np.array([3.0, 0.1, 0.0]), ap, np.random.default_rng(100 + seed))
+    gt = fr.doorposts[0]
+    posts = [p for p in detect_doorposts(fr.image, detect_segments(fr.image), fr.camera)
+             if abs(p.feature.phi_d - gt.phi_d) < np.deg2rad(1.0)]
+    assert len(posts) == 1
+    assert abs(posts[0].feature.r - gt.r) / gt.r < 0.03
+
+
+def test_joined_pieces_of_a_tilted_post_keep_its_bottom_end():
+    """A post 0.2 deg off the vertical (a photo's roll) in three pieces: one segment from the
+    top end of the highest piece to the bottom end of the lowest."""
+    top, bottom = np.array([101.0, 10.0]), np.array([102.0, 300.0])
+    at = lambda t: top + t * (bottom - top)  # noqa: E731
+    pieces = [[*at(0.0), *at(0.3)], [*at(0.65), *at(0.33)], [*at(0.68), *at(1.0)]]
+    merged = merge_verticals(Segments(np.array(pieces)))
+    assert len(merged) == 1
+    np.testing.assert_allclose(merged.endpoints[0], [*top, *bottom])
+
+
+def test_labels_of_crowded_doorposts_do_not_overlap():
+    """Ten labels wanted within 20 px of each other (a doorway's edges): each placed clear of
+    the others and inside the image; a lone label stays where it is wanted."""
+    rng = np.random.default_rng(0)
+    anchors = np.array([300.0, 240.0]) + rng.uniform(-10, 10, (10, 2))
+    sizes = np.tile([120.0, 14.0], (10, 1))
+    corners = place_labels(anchors, sizes, 640, 480)
+    boxes = np.hstack([corners, corners + sizes])
+    assert np.all(boxes[:, :2] >= 0) and np.all(boxes[:, 2] <= 639) and np.all(boxes[:, 3] <= 479)
+    for i in range(10):
+        for j in range(i):
+            a, b = boxes[i], boxes[j]
+            assert a[0] >= b[2] or a[2] <= b[0] or a[1] >= b[3] or a[3] <= b[1]
+    np.testing.assert_allclose(place_labels(anchors[:1], sizes[:1], 640, 480)[0], anchors[0] - [0.0, 14.0])

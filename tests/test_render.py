@@ -3,13 +3,18 @@ truth is what sim.sensors computes (the features of (3.6)-(3.7) and (3.15))."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from qpctl.frames import Mount
 from sim import sensors
 from sim.camera_sim import (
+    END,
     FLOOR,
+    SKIRT,
+    SKIRTING_HEIGHT,
     WALL_L,
     WALL_R,
     CorridorRenderer,
@@ -122,3 +127,47 @@ def test_depth_image_is_the_z_depth_with_holes_at_discontinuities():
     u = int(round(frame.post_px[0][0]))
     v = int(round(frame.post_px[0][1])) - 40
     assert np.any(frame.depth[v, u - 3:u + 4] == 0)
+
+
+def test_skirting_kinds_share_the_scene_and_differ_only_by_the_board():
+    """"none" draws what the renderer drew before boards (the board is drawn last), a board's
+    height is 5-15 cm, a dark board is darker than the wall, and every board's brightness is
+    at least 0.15 from the floor's (the floor's edge stays visible)."""
+    for seed in range(40):
+        none = sample_appearance(np.random.default_rng(seed))
+        assert none.skirting == 0.0
+        for kind in ("dark", "light"):
+            ap = sample_appearance(np.random.default_rng(seed), kind)
+            assert SKIRTING_HEIGHT[0] <= ap.skirting <= SKIRTING_HEIGHT[1]
+            np.testing.assert_array_equal(np.delete(ap.albedo, SKIRT, axis=0), np.delete(none.albedo, SKIRT, axis=0))
+            assert replace(ap, albedo=none.albedo, skirting=0.0) == replace(none, albedo=none.albedo)
+            board, floor = ap.albedo[SKIRT].mean(), ap.albedo[FLOOR].mean()
+            assert abs(board - floor) >= 0.15 - 1e-9
+            if kind == "dark":
+                assert board < ap.albedo[WALL_L].mean() and board < ap.albedo[WALL_R].mean()
+    with pytest.raises(ValueError, match="skirting"):
+        sample_appearance(np.random.default_rng(0), "oak")
+
+
+@pytest.mark.parametrize("kind", ["dark", "light"])
+def test_a_skirting_board_covers_the_walls_below_its_height_up_to_the_door_frames(kind):
+    """Rendered without noise and blur, with and without its board, a frame differs exactly on
+    the wall pixels (the cast's own hits) at most the board's height above the floor, outside
+    the door frames' moulding (which reaches the floor), and the ground truth is unchanged.
+    (The exposure is lowered so that a light board and a light wall do not both saturate.)"""
+    r = CorridorRenderer(render_camera(DOOR), SCENE)
+    pose = np.array([3.0, 0.1, 0.0])
+    ap = replace(sample_appearance(np.random.default_rng(4), kind), noise=0.0, blur=0.0, gain=0.5)
+    board = r.render(pose, ap, np.random.default_rng(1))
+    bare = r.render(pose, replace(ap, skirting=0.0), np.random.default_rng(1))
+    pts, _, mat = r.cast(pose)
+    X, Y, Z = pts[..., 0], pts[..., 1], pts[..., 2]
+    frame = np.zeros(mat.shape, bool)
+    for d in SCENE.doors:
+        frame |= ((np.sign(Y) == np.sign(d.wall_y)) & (X >= d.at - d.width / 2 - SCENE.trim)
+                  & (X <= d.at + d.width / 2 + SCENE.trim) & (Z <= SCENE.door_height + SCENE.trim))
+    expected = np.isin(mat, (WALL_L, WALL_R, END)) & (Z <= ap.skirting) & ~frame
+    changed = np.any(board.image != bare.image, axis=2)
+    assert expected.sum() > 2000
+    assert np.mean(changed[expected]) > 0.99 and not changed[~expected].any()
+    assert board.doorposts == bare.doorposts and board.corridor == bare.corridor
