@@ -11,12 +11,15 @@ equality and the box is far (and does not bind it), the reference is the closed-
 elimination optimum; elsewhere
 an independent cascade holding levels by elimination with other solvers (proxqp, and
 clarabel where proxqp refuses a level). ``wrong`` counts results marked optimal that are
-lexicographically worse than the reference (``lexicographically_worse``: by more than 1e-6 of
-the residual plus 1e-9 of the level's scale s = sqrt(sum rho |a|^2) max(1, |u|), the reference
-not worse above); ``wrong_at_1e-6_of_scale`` the same with 1e-6 s as the only tolerance (a
+lexicographically worse than the reference (``first_worse_level``: at a level, by more than
+1e-6 of the residual plus 1e-9 of the level's scale s = sqrt(sum rho |a|^2) max(1, |u|), the
+reference not worse above by more than rounding, read from the exact difference of the
+objectives); ``wrong_at_1e-6_of_scale`` the same with 1e-6 s as the only tolerance (a
 residual near 0 computed through a squared objective is known to sqrt(machine epsilon) s,
-about 1.5e-8 s, in any QP solver); ``not_optimal`` results whose status says a level was not
-solved (honest, not wrong). The
+about 1.5e-8 s, in any QP solver); ``wrong_residual_form`` the count by residuals alone
+(``lexicographically_worse``, the reference taken as not worse above within 1e-9 of its
+residual: blind to a row the reference leaves unmet inside a level of large residual);
+``not_optimal`` results whose status says a level was not solved (honest, not wrong). The
 default solver runs on every case with its fallbacks, each solver alone on the first M
 (default 20,000).
 """
@@ -32,7 +35,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from hqp_reference import (  # noqa: E402
-    elimination_optimum, level_scale, lexicographically_worse, random_case, reference_cascade,
+    elimination_optimum, first_worse_level, level_scale, lexicographically_worse, random_case,
+    reference_cascade,
 )
 
 from qpctl.hqp import DEFAULT_SOLVER, SOLVERS, solve_hqp  # noqa: E402
@@ -72,7 +76,8 @@ def main() -> None:
     rng = np.random.default_rng(seed)
     prop_rng = np.random.default_rng(seed + 1)
     keys = [f"{DEFAULT_SOLVER}+fallbacks"] + list(SOLVERS)
-    count = {k: {"cases": 0, "wrong": 0, "wrong_at_1e-6_of_scale": 0, "not_optimal": 0, "fallbacks": 0} for k in keys}
+    count = {k: {"cases": 0, "wrong": 0, "wrong_at_1e-6_of_scale": 0, "wrong_residual_form": 0, "not_optimal": 0,
+                 "fallbacks": 0} for k in keys}
     bad = {"level0": 0, "user_full_control": 0, "determinism": 0, "reference_failed": 0}
     kinds = {"equality_free": 0, "general": 0}
     t0 = time.perf_counter()
@@ -83,7 +88,7 @@ def main() -> None:
             bad["reference_failed"] += 1
             continue
         kinds[kind] += 1
-        res, scales, _ = ref
+        res, scales, u_ref = ref
         for key in keys:
             if key in SOLVERS and i >= others:
                 continue
@@ -96,8 +101,9 @@ def main() -> None:
                 c["not_optimal"] += 1
             else:
                 got = [lv.residual for lv in r.levels]
-                c["wrong"] += lexicographically_worse(got, res, scales) is not None
-                c["wrong_at_1e-6_of_scale"] += lexicographically_worse(got, res, scales, rtol=0.0, atol=1e-6) is not None
+                c["wrong"] += first_worse_level(levels, r.u, u_ref, scales) is not None
+                c["wrong_at_1e-6_of_scale"] += first_worse_level(levels, r.u, u_ref, scales, rtol=0.0, atol=1e-6) is not None
+                c["wrong_residual_form"] += lexicographically_worse(got, res, scales) is not None
             if "+" in key and i % 10 == 0:
                 properties(r, levels, lo, hi, prop_rng, bad)
     print(json.dumps({"benchmark": "qp_fuzz", "cases": n, "kinds": kinds, "per_solver": count, "violations": bad,

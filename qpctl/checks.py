@@ -31,14 +31,22 @@ def _flat(values):
             yield v
 
 
+SMALL = 16  # arrays up to this size are checked through a Python sum: numpy's reductions cost more
+
+
 def finite(*values) -> bool:
     """Whether every value given (scalars or arrays; None skipped) is finite. (math.isfinite
-    for the scalars: numpy costs microseconds per call on them, and this runs every tick.)"""
+    for the scalars and for the sum of a small float array, which is NaN or infinite exactly
+    when an element is, or when finite elements near 1e308 overflow: numpy costs microseconds
+    per call on them, and this runs every tick.)"""
     for v in values:
         if v is None:
             continue
         if isinstance(v, float):
             if not math.isfinite(v):
+                return False
+        elif isinstance(v, np.ndarray) and v.dtype == np.float64 and v.size <= SMALL:
+            if not math.isfinite(sum(v.ravel().tolist())):
                 return False
         else:
             a = v if isinstance(v, np.ndarray) and v.dtype == np.float64 else np.asarray(v, dtype=float)

@@ -174,7 +174,9 @@ class SharedController:
         """
         lim = self.robot.limits
         step = lim.du_max * dt
-        v = np.clip(np.clip(v_op, lim.u_min, lim.u_max), self._v_op_prev - step, self._v_op_prev + step)
+        # (np.minimum / np.maximum: np.clip costs microseconds more, twice a tick)
+        v = np.minimum(np.maximum(np.minimum(np.maximum(v_op, lim.u_min), lim.u_max), self._v_op_prev - step),
+                       self._v_op_prev + step)
         self._v_op_prev = v
         return v
 

@@ -17,9 +17,16 @@ directions they leave free. After the level, its rows are held at the optimum:
   rank-revealing factorisation). This is what keeps the cascade exact at every size: a met
   equality held as a thin slab of inequalities leaves the levels below a sliver that
   active-set solvers misjudge.
-- its interval rows as inequalities at the value each has (l <= a u <= max(h, a u)): no row
-  can get worse, and since the level's slacks were the least it allows, none can get better
-  at another's expense. Such a slab is at least h - l wide.
+- its interval rows left outside their interval (by more than OUTSIDE_SLACK) exactly too:
+  the slacks' least squares fixes their values over the level's optimal set;
+- its other interval rows as inequalities at the value each has (l <= a u <= max(h, a u)):
+  no row can get worse, and since the level's slacks were the least it allows, none can get
+  better at another's expense. Such a slab is at least h - l wide.
+
+Each level's solution is polished on its objective's rows (:func:`_polish_rows`: least
+squares on sqrt(rho) A in the null space of the constraints active there), which has the
+conditioning of A where the solvers' P = A' rho A has its square; a solver whose point lies
+outside the held rows by more than FEASIBLE_TOL is refused for the next (``fallbacks``).
 
 A level whose smallest weight is far below its largest and that is left with a slack is
 solved again with proximal iterations and an active-set polish (:func:`_proximal`): the regularisation that makes each QP strictly
@@ -62,10 +69,13 @@ PROX_SLACK = 1e-12  # (rows at unit norm) a level whose rows all have less slack
 PROX_MU, PROX_ITERS = 1e-7, 8  # proximal-point weight (curvature at most 1) and iterations
 ZERO_ROW = 1e-12  # a task row of smaller norm is a zero row: it constrains and holds nothing
 RANK_TOL = 1e-9  # held rows (unit norm) in the free directions: singular values below this are zero
+OUTSIDE_SLACK = 1e-6  # (unit rows) an interval row this far outside is held as an equality: not
+# a solver's rounding (1e-12 to 1e-7 on ill-conditioned levels), which must stay free to vanish
 # the guarantee: a lower level never raises a higher one's residual r by more than
 # PRIORITY_ABS s + PRIORITY_REL r, s = sqrt(sum rho |a|^2) over the higher level's rows
 PRIORITY_ABS = 1e-9
 PRIORITY_REL = 5e-8
+FEASIBLE_TOL = PRIORITY_ABS  # a solver's point may lie this far outside a held row (unit norm)
 
 
 @dataclass(frozen=True)
@@ -231,16 +241,29 @@ def _quadprog(P, q, G, h) -> Array:
     return x
 
 
-def _solve_robustly(P, q, G, h, solver: str, initvals, fallback: Sequence[str]) -> tuple[Array, str, list[str]]:
+def _solve_robustly(P, q, G, h, solver: str, initvals, fallback: Sequence[str],
+                    must_hold: Array | None = None) -> tuple[Array, str, list[str]]:
     """``solver`` first, then each of ``fallback``: an active-set solver can refuse a level
     whose feasible set is a sliver (a vertex of the box), which another solver may still
-    solve. Returns the solution, the solver that found it and the refusals before it."""
-    errors = []
+    solve, or return a point outside the rows ``must_hold`` of G (unit rows) by more than
+    FEASIBLE_TOL on an ill-conditioned level (quadprog by 1.5e-9 with cond P = 1e11), which
+    is a refusal too unless no solver does better: then the least violating point is
+    returned. Returns the solution, the solver that found it and the refusals before it."""
+    errors, outside = [], []
     for name in dict.fromkeys((solver, *fallback)):
         try:
-            return _solve(P, q, G, h, name, initvals if name == solver else None), name, errors
+            x = _solve(P, q, G, h, name, initvals if name == solver else None)
         except Exception as exc:  # noqa: BLE001 - a solver's own exception is one more refusal
             errors.append(f"{name}: {exc}")
+            continue
+        gap = 0.0 if must_hold is None else float((G[must_hold] @ x - h[must_hold]).max(initial=0.0))
+        if gap <= FEASIBLE_TOL:
+            return x, name, errors
+        errors.append(f"{name}: its solution lies {gap:.1e} outside the held rows")
+        outside.append((gap, len(outside), x, name))
+    if outside:
+        _, _, x, name = min(outside)
+        return x, name, [e for e in errors if not e.startswith(f"{name}: its solution")]
     raise SolverError("; ".join(errors))
 
 
@@ -307,7 +330,9 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
     per-component tracking rows (:func:`_separable`, N the identity) with no eigen-decomposition.
     The regularisation is eps ||u||^2, not eps ||z||^2: among equal optima, the least command.
     For a level whose smallest weight is below POLISH_BELOW, whose slack the regularisation
-    could buy, the unregularised (P, q) come last, for :func:`_proximal`."""
+    could buy, the unregularised (P, q) come next, for :func:`_proximal`, then the objective as
+    rows (R, c), f = |R x - c|^2 / 2, for :func:`_polish_rows`, and last which rows of G are
+    not the box's (those the solution must meet: the box's are clipped)."""
     u, N = held.u, held.N
     least = float(rho.min())
     eps, weak_below = regularisation, WEAK_CURVATURE
@@ -341,12 +366,13 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
     else:
         G = np.vstack([CN, box]) if CN.shape[0] else box
         h = np.concatenate([np.maximum(d - C @ u, 0.0), box_h]) if CN.shape[0] else box_h
+    held_rows = np.arange(G.shape[0]) < G.shape[0] - box.shape[0]
     if N is not None:
         # rows at unit norm: a box row nearly orthogonal to the free directions (norm 1e-8) is
         # otherwise taken for a violated one by the solvers; a zero one constrains nothing
         norm = np.sqrt(np.einsum("ij,ij->i", G, G))
         live = norm > 1e-12
-        G, h = G[live] / norm[live, None], h[live] / norm[live]
+        G, h, held_rows = G[live] / norm[live, None], h[live] / norm[live], held_rows[live]
     P = np.zeros((r + k, r + k))
     q = np.zeros(r + k)
     idx = np.arange(r)
@@ -356,6 +382,8 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
         curv = den + eps * (den < weak_below)
         P[idx, idx] = curv
         q[:r] = curv * u - num
+        sq = np.sqrt(den)  # the objective as rows, sqrt(den) z - (num - den u) / sqrt(den)
+        rows = (np.diag(sq), np.divide(num - den * u, sq, out=np.zeros_like(sq), where=sq > 0))
     elif eq.any():
         Ae, be, re = AN[eq], l_[eq] - y[eq], rho[eq]
         P[:r, :r], weak = _regularised((Ae.T * re) @ Ae, eps, weak_below)
@@ -365,6 +393,12 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
     else:
         P[idx, idx] = eps
         q[:r] = eps * Nu
+    if diagonal is None:  # the objective as rows: sqrt(rho) (a u - b) and sqrt(rho) w
+        sq = np.sqrt(rho)
+        R = np.zeros((rho.size, r + k))
+        R[np.flatnonzero(eq), :r] = AN[eq] * sq[eq, None]
+        R[np.flatnonzero(inter), r + np.arange(k)] = sq[inter]
+        rows = (R, np.where(eq, sq * (l_ - y), 0.0))
     if k:
         P[r + np.arange(k), r + np.arange(k)] = rho[inter]
     unregularised = None
@@ -377,7 +411,7 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
         else:
             P0[idx, idx], q0[:r] = 0.0, 0.0
         unregularised = (P0, q0)
-    return P, q, G, h, unregularised
+    return P, q, G, h, unregularised, rows, held_rows
 
 
 def _proximal(P0, q0, G, h, x, solver: str) -> Array:
@@ -426,6 +460,27 @@ def _polish(P0, q0, G, h, x) -> Array:
     return x
 
 
+def _polish_rows(R, c, G, h, x) -> Array:
+    """:func:`_polish` on the objective's rows: least squares on R Z (Z the null space of the
+    rows active at x) has the conditioning of R, where R'R (the solvers' P) has its square, so
+    a direction whose curvature the solvers take for free (a weight 1e-11 below the level's
+    largest) still gets its own optimum instead of the regularisation's."""
+    active = G @ x - h > -POLISH_ACTIVE
+    Ga = G[active]
+    if Ga.shape[0]:
+        _, s, vt = np.linalg.svd(Ga)
+        Z = vt[int(np.count_nonzero(s > RANK_TOL * s[0])):].T
+    else:
+        Z = np.eye(x.size)
+    if not Z.shape[1]:
+        return x
+    polished = x + Z @ np.linalg.lstsq(R @ Z, c - R @ x, rcond=RANK_TOL)[0]
+    f = lambda v: float(np.sum(np.square(R @ v - c)))  # noqa: E731
+    if (G @ polished - h).max(initial=0.0) <= HOLD_TOL and f(polished) <= f(x):
+        return polished
+    return x
+
+
 def _unit_rows(A, l_, h_):
     """The rows at unit norm (bounds scaled alike), and which rows are not zero."""
     norm = np.sqrt(np.einsum("ij,ij->i", A, A))
@@ -436,12 +491,19 @@ def _unit_rows(A, l_, h_):
 
 def _hold(held: _Held, A, l_, h_) -> None:
     """Hold a level at its optimum (rows at unit norm): its equality rows exactly, by
-    elimination; its interval rows each at the value it has, as inequalities l <= a u <= y
-    (or y <= a u <= h): no row may then get worse, and as the level's slacks were the least
-    it allows, none gets better at another's expense. Held this way an interval row is a slab
-    at least h - l wide, never the sliver an equality held as two inequalities is."""
+    elimination, and so its interval rows left outside their interval by more than
+    OUTSIDE_SLACK (their value is then unique over the level's optimal set: the slacks' least
+    squares is strictly convex in them); its other interval rows each at the value it has, as
+    inequalities l <= a u <= y (or y <= a u <= h): no row may then get worse, and as the
+    level's slacks were the least it allows, none gets better at another's expense. Held this
+    way an interval row is a slab at least h - l wide, never the sliver an equality held as
+    two inequalities is. A row held outside its interval as the inequality a u <= y made
+    that sliver with the box or another such row: quadprog and daqp then called the next
+    level's constraints inconsistent although z = 0 meets them."""
     live = A.any(axis=1)
-    eq = live & (l_ == h_)
+    y = A @ held.u
+    outside = np.abs(y - np.minimum(np.maximum(y, l_), h_)) > OUTSIDE_SLACK
+    eq = live & ((l_ == h_) | outside)
     met = live & ~eq
     held.add_inequalities(A[met], l_[met], h_[met])
     if eq.any():
@@ -559,13 +621,14 @@ def _cascade(stack, has_eq, lo, hi, C0, d0, u, solver, fallback, regularisation,
             primal.append(_NO_PRIMAL)
             solved_by.append("held")
             continue
-        P, q, G, h, unregularised = _level_problem(A, l_, h_, rho, held, lo, hi, regularisation,
+        P, q, G, h, unregularised, rows, held_rows = _level_problem(A, l_, h_, rho, held, lo, hi, regularisation,
                                                    diagonal if p == last and held.N is None else None)
         if trace is not None:
             trace.append((P, q, G, h, True))
         t0 = time.perf_counter()
         try:
-            x, by, errors = _solve_robustly(P, q, G, h, solver, _warm_start(warm, p, held, q.size), fallback)
+            x, by, errors = _solve_robustly(P, q, G, h, solver, _warm_start(warm, p, held, q.size), fallback,
+                                            held_rows)
         except SolverError as exc:
             spent += time.perf_counter() - t0
             if p == 0:
@@ -579,6 +642,7 @@ def _cascade(stack, has_eq, lo, hi, C0, d0, u, solver, fallback, regularisation,
             y = A @ (held.u + step(x))
             if np.abs(y - np.minimum(np.maximum(y, l_), h_)).max() > PROX_SLACK:
                 x = _proximal(*unregularised, G, h, x, by)
+        x = _polish_rows(*rows, G, h, x)
         spent += time.perf_counter() - t0
         refusals += [f"level {p + 1}: {err}" for err in errors]
         cand = held.u + step(x)

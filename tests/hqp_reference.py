@@ -10,6 +10,8 @@ it did not write.
   in the coordinates z of the levels above held by elimination, with a solver other than the
   one under test; rows met inside their interval are held as inequalities.
 - :func:`lexicographically_worse`: the comparison of two residual sequences.
+- :func:`first_worse_level`: the comparison of two commands level by level, each level's
+  difference of objectives computed exactly enough to tell which is better.
 """
 
 from __future__ import annotations
@@ -144,6 +146,47 @@ def lexicographically_worse(got, ref, scales, rtol: float = 1e-6, atol: float = 
         if g > r + atol * sc + rtol * max(r, g):
             return p + 1
     return None
+
+
+ROUNDING = 64 * np.finfo(float).eps  # what evaluating a level's slacks at a command can be off by
+
+
+def first_worse_level(levels, u, u_ref, scales, rtol: float = 1e-6, atol: float = 1e-9) -> int | None:
+    """The first level (1-based) where ``u`` is worse than ``u_ref`` by more than
+    rtol max(r, r_ref) + atol scale in the residual r = sqrt(f), f = sum rho w^2, unless
+    ``u_ref`` is worse at a level above it; else None.
+
+    "Worse above" is read from the difference of the objectives computed row by row,
+    f - f_ref = sum rho (w - w_ref)(w + w_ref), with w - w_ref = a (u - u_ref) where both
+    slacks lie on the same side of the row's interval: accurate to the rounding of that
+    difference (:func:`_difference`), not to that of f. A level whose residual is large (rows
+    far from their targets) hides in f a small row that one command meets and the other
+    leaves at 1e-4, but not in the difference. A reference that gives up anything measurable
+    at a level is lexicographically worse there, whatever it gains below (an ill-conditioned
+    hierarchy can trade 1e-14 of a level for 1e-5 of the next)."""
+    for p, level in enumerate(levels):
+        A, lower, upper, rho = _rows(level)
+        diff, noise, w, w_ref = _difference(A, lower, upper, rho, u, u_ref)
+        if diff < -noise:
+            return None
+        r, r_ref = float(np.sqrt(rho @ (w * w))), float(np.sqrt(rho @ (w_ref * w_ref)))
+        if r > r_ref + atol * scales[p] + rtol * max(r, r_ref):
+            return p + 1
+    return None
+
+
+def _difference(A, lower, upper, rho, u, u_ref):
+    """f(u) - f(u_ref) for one level and a bound on its rounding error, and both slacks."""
+    y, y_ref = A @ u, A @ u_ref
+    w, w_ref = y - np.clip(y, lower, upper), y_ref - np.clip(y_ref, lower, upper)
+    same = np.sign(w) == np.sign(w_ref)  # both above, both below, or both inside (0 - 0)
+    du = u - u_ref
+    dw = np.where(same & (w != 0), A @ du, w - w_ref)
+    sums = w + w_ref
+    bound = np.abs(np.where(np.isfinite(lower), lower, np.where(np.isfinite(upper), upper, 0.0)))
+    err = np.where(same, np.abs(A) @ np.abs(du), np.abs(A) @ np.maximum(np.abs(u), np.abs(u_ref)) + bound)
+    diff = float(np.sum(rho * dw * sums))
+    return diff, ROUNDING * (float(np.sum(rho * err * np.abs(sums))) + abs(diff)), w, w_ref
 
 
 SIZES = (2, 3, 6, 7, 12)

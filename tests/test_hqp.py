@@ -314,7 +314,8 @@ def test_the_shortcuts_give_the_plain_cascades_optimum(box, levels):
 
 import qpctl.hqp as hqp_module  # noqa: E402
 from hqp_reference import (  # noqa: E402
-    elimination_optimum, level_scale, lexicographically_worse, random_case, reference_cascade,
+    elimination_optimum, first_worse_level, level_scale, lexicographically_worse, random_case,
+    reference_cascade,
 )
 
 # the shapes where the slab holds returned wrong optima marked optimal: m commands, rows per level
@@ -356,6 +357,35 @@ def test_the_reference_cascade_agrees_with_the_elimination_optimum():
         _, got = reference_cascade(levels, lo, hi, "quadprog")
         assert lexicographically_worse(got, ref, [level_scale(lv, u) for lv in levels]) is None
         checked += 1
+
+
+def test_the_judge_flags_a_loss_below_an_equal_level():
+    """Level 1 u1 = 1, level 2 u2 = 0: (1, 1e-3) keeps level 1 and loses 1e-3 at level 2,
+    far beyond 1e-6 relative + 1e-9 of scale; (1, 1e-12) is within it."""
+    levels = [[equality("a", [[1.0, 0.0]], [1.0])], [equality("b", [[0.0, 1.0]], [0.0])]]
+    opt, scales = np.array([1.0, 0.0]), [1.0, 1.0]
+    assert first_worse_level(levels, np.array([1.0, 1e-3]), opt, scales) == 2
+    assert first_worse_level(levels, np.array([1.0, 1e-12]), opt, scales) is None
+    assert first_worse_level(levels, np.array([1.0 + 1e-3, 0.0]), opt, scales) == 1
+
+
+def test_the_judge_sees_a_small_row_that_a_large_residual_hides():
+    """Level 1: a row 1e4 away from its target that nothing can meet (weight 1) and a row
+    u2 <= 0 that u2 = 0 meets; level 2: u2 = 1. A reference at u2 = 1e-4 gives up 1e-4 on
+    the small row, invisible in level 1's residual (1e4 to 17 digits), and gains at level 2:
+    it is worse at level 1, so the optimum is not wrong at level 2 against it, although the
+    residuals alone say so (lexicographically_worse)."""
+    levels = [[equality("far", [[1.0, 0.0]], [1e4]), interval("small", [[0.0, 1.0]], [-np.inf], [0.0])],
+              [equality("b", [[0.0, 1.0]], [1.0])]]
+    opt, ref = np.array([0.0, 0.0]), np.array([0.0, 1e-4])
+    scales = [level_scale(lv, opt) for lv in levels]
+    residuals = lambda u: [float(np.sqrt(sum(t.weights @ np.square(t.A @ u - np.clip(t.A @ u, t.lower, t.upper))
+                                             for t in lv))) for lv in levels]  # noqa: E731
+    assert lexicographically_worse(residuals(opt), residuals(ref), scales) == 2  # blind to "small"
+    assert first_worse_level(levels, opt, ref, scales) is None
+    # the other way round, the issue's tolerance (1e-6 of level 1's residual 1e4) covers it ...
+    assert first_worse_level(levels, ref, opt, scales) is None
+    assert first_worse_level(levels, np.array([0.0, 200.0]), opt, scales) == 1  # ... not this
 
 
 def test_a_nan_in_the_box_rows_would_be_seen():
@@ -996,6 +1026,10 @@ def test_a_lower_level_may_raise_a_higher_one_by_the_guarantee_and_no_more(monke
         return x
 
     monkeypatch.setattr(hqp_module, "_solve", third_level_moved)
+    if not reach:
+        # level 2's row, left outside its interval, is held as an equality, so no level below
+        # can move u1 at all; the guarantee is the net for rounding: held as an inequality here
+        monkeypatch.setattr(hqp_module, "OUTSIDE_SLACK", np.inf)
     r = solve_hqp(levels, -M * np.ones(2), M * np.ones(2), fallback=())
     if factor < 1:
         assert r.ok and r.truncated_at is None and r.solved_by == ("held", "quadprog", "quadprog")
@@ -1020,3 +1054,67 @@ def test_a_zero_row_changes_no_problem_below_it():
         traces.append(trace[1])
     for a, b in zip(*traces):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("weight", [1e-11, 1e-13])
+@pytest.mark.parametrize("rotated", [False, True])
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_a_weight_far_below_the_levels_largest_is_still_a_weight(solver, rotated, weight):
+    """u3 >= 0.5 held, then u1 = 0.5 (weight 1) and u2 = 0.1 (weight 1e-11 or 1e-13, a
+    curvature the solvers take for free): the exact optimum is u1 = 0.5, u2 = 0.1, whatever
+    the weight; the regularisation gave u2 = 0.05 (1e-11) and 0.001 (1e-13). The rows per
+    component (the separable path) and rotated by 45 degrees (the general path)."""
+    A = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    if rotated:
+        A = np.array([[1.0, 1.0, 0.0], [1.0, -1.0, 0.0]]) / np.sqrt(2.0)
+    levels = [[interval("u3", [[0.0, 0.0, 1.0]], [0.5], [np.inf])],
+              [equality("e", A, A @ np.array([0.5, 0.1, 0.0]), [1.0, weight])]]
+    r = solve_hqp(levels, -np.ones(3), np.ones(3), solver, fallback=())
+    assert r.ok, r.status
+    np.testing.assert_allclose(r.u[:2], [0.5, 0.1], atol=1e-7)
+
+
+def test_a_row_held_outside_its_interval_leaves_no_sliver():
+    """Level 1: two nearly parallel rows that the box [-0.387, -0.377] x [-1, 0.154] keeps
+    outside their intervals (u1 at its upper bound), and a third row of norm 1e-9; level 2
+    two equalities. Held as the inequalities a u <= y, the two rows and the box left a sliver
+    that quadprog and daqp called inconsistent (truncated at level 2, a random case found);
+    held as equalities they leave u2 free: every active-set solver solves both levels."""
+    lo, hi = np.array([-0.38727943, -1.0]), np.array([-0.37727943, 0.15436362])
+    level1 = [interval("near_parallel", [[-2.629847180581433, 9.313225746154785e-10],
+                                         [-2.9717122682953154, 3.637978807091713e-12],
+                                         [9.313225746154785e-10, 0.0]],
+                       [0.37669240890004796, -0.5389686006475826, -0.30331862162227585],
+                       [0.623307591099952, 0.5389686006475826, 0.30331862162227585],
+                       [3.89485236145581, 3.894629047069927, 9.362527059337653])]
+    level2 = [equality("two", [[0.5, -1.0], [-1.0, -0.912541613852162]],
+                       [-0.3626166517123819, -0.007164048820779811], [0.6721168907059982, 3.48809250269351])]
+    for solver in ("quadprog", "daqp"):
+        r = solve_hqp([level1, level2], lo, hi, solver, fallback=())
+        assert r.ok, (solver, r.status)
+        assert r.u[0] == pytest.approx(hi[0], abs=1e-9)  # both rows want u1 as high as it goes
+
+
+def test_a_point_outside_the_held_rows_is_refused_for_a_better_one():
+    """Level 2 ends on its interval's lower bound; level 3 (rows of norm 0.008 whose level
+    leaves a curvature of 1e-11, cond P = 1e11) comes back from quadprog 1.5e-9 outside that
+    held row, which raised level 2's residual from 0 to 1.6e-9 (a random case of
+    bench/qp_fuzz.py). The point is refused for daqp's, which holds it, and the refusal is
+    reported; quadprog alone keeps its own point, the least outside of those it has."""
+    A1 = [[15.364398661928929, -41.116157701809705], [-14.288365906268332, 28.84360962041298],
+          [-27.246744718658743, 61.351142890983745]]
+    levels = [[interval("l1", A1, [-23.493813302872425, -17.586776578291534, -3.453069115797696],
+                        [21.50641354816878, np.inf, 16.29623509368809],
+                        [3.7955589384718147, 3.6156759720878884, 0.5852178497708737])],
+              [interval("l2", [[-0.24678941250775313, -0.5173041103088373]], [0.5841586660185407],
+                        [0.9199555496568552], [3.417770894162745])],
+              [interval("l3", [[-0.00770456127714333, -0.0009477825910798], [0.00275117057764042, 0.00033843738595656]],
+                        [-1.20352662463487, 0.23148094539405203], [-1.1968572996874542, 0.23148094539405203],
+                        [9.432950547067273, 1.0773176127500081])]]
+    box = -1000.0 * np.ones(2), 1000.0 * np.ones(2)
+    r = solve_hqp(levels, *box)
+    assert r.ok and r.solved_by == ("held", "quadprog", "daqp")
+    assert len(r.fallbacks) == 1 and r.fallbacks[0].startswith("level 3: quadprog: its solution lies")
+    assert r.levels[1].residual < 1e-10
+    alone = solve_hqp(levels, *box, fallback=())
+    assert alone.ok and alone.solved_by == ("held", "quadprog", "quadprog") and not alone.fallbacks

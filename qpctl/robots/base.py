@@ -59,7 +59,7 @@ class Level0:
         """lo <= u <= hi, from float arrays with lo <= hi that the caller built (no checks:
         this runs every tick, and the rate and velocity boxes it comes from are checked once)."""
         out = object.__new__(cls)
-        for name, value in (("lo", lo), ("hi", hi), ("G", np.zeros((0, lo.size))), ("h", _NO_ROWS),
+        for name, value in (("lo", lo), ("hi", hi), ("G", _NO_ROWS.reshape(0, lo.size)), ("h", _NO_ROWS),
                             ("fallback", fallback)):
             object.__setattr__(out, name, value)
         return out
@@ -157,7 +157,8 @@ def box_level0(u_prev: Array, step: Array, *tiers: tuple[Array, Array]) -> Level
     lo, hi = u_prev - step, u_prev + step
     if len(tiers) == 1:  # the usual tick of a box robot: one tier, within reach
         new_lo, new_hi = np.maximum(lo, tiers[0][0]), np.minimum(hi, tiers[0][1])
-        if (new_lo <= new_hi).all():
+        # (in Python: numpy's .all() costs more on m values; NaN fails >= 0 as it fails <=)
+        if all(d >= 0 for d in (new_hi - new_lo).tolist()):
             return Level0.box(new_lo, new_hi)
     fallback = False
     done = np.zeros(lo.size, dtype=bool)  # components already collapsed

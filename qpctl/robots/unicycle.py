@@ -74,6 +74,8 @@ class Unicycle:
         u_prev = np.asarray(u_prev, dtype=float)
         step = self.limits.du_max * dt
         box = box_level0(u_prev, step, (self.limits.u_min, self.limits.u_max))
+        if self.track is None:  # no wheel rows: the box (the usual tick, without building empty rows)
+            return box
         return with_rows(box, self.limits.u_min, self.limits.u_max, *self.wheel_rows(), u_prev, step)
 
     def decelerate(self, state: ArrayLike, u_prev: ArrayLike, dt: float) -> Array:
