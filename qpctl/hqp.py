@@ -23,9 +23,10 @@ directions they leave free. After the level, its rows are held at the optimum:
   no row can get worse, and since the level's slacks were the least it allows, none can get
   better at another's expense. Such a slab is at least h - l wide.
 
-Each level's solution is polished on its objective's rows (:func:`_polish_rows`: least
-squares on sqrt(rho) A in the null space of the constraints active there), which has the
-conditioning of A where the solvers' P = A' rho A has its square; a solver whose point lies
+A level whose curvatures spread widely (weights over orders of magnitude) is polished on its
+objective's rows (:func:`_polish_rows`: least squares on sqrt(rho) A in the null space of the
+constraints active there), which has the conditioning of A where the solvers' P = A' rho A
+has its square; a solver whose point lies
 outside the held rows by more than FEASIBLE_TOL is refused for the next (``fallbacks``).
 
 A level whose smallest weight is far below its largest and that is left with a slack is
@@ -75,6 +76,9 @@ OUTSIDE_SLACK = 1e-6  # (unit rows) an interval row this far outside is held as 
 # PRIORITY_ABS s + PRIORITY_REL r, s = sqrt(sum rho |a|^2) over the higher level's rows
 PRIORITY_ABS = 1e-9
 PRIORITY_REL = 5e-8
+POLISH_SPREAD = 1e-4  # a level whose curvatures (largest 1) spread wider is polished on its rows
+POLISH_FROM = 3  # ... and every level from this many commands (:func:`_widely_spread`)
+FAINT_CURVATURE = 1e-14  # curvatures below this are rounding: the level leaves that direction free
 FEASIBLE_TOL = PRIORITY_ABS  # a solver's point may lie this far outside a held row (unit norm)
 
 
@@ -305,17 +309,30 @@ class _Held:
         self.N = basis if self.N is None else self.N @ basis
 
 
-def _regularised(H: Array, eps: float, weak_below: float) -> tuple[Array, Array | None]:
-    """H + eps on the directions H leaves (nearly) free only, and the projector on those
-    directions (None when there are none): a uniform eps I would bias a level whose rows fix
-    u, by eps / sigma_min^2 along a weak direction, for nothing."""
+def _regularised(H: Array, eps: float, weak_below: float) -> tuple[Array, Array | None, Array]:
+    """H + eps on the directions H leaves (nearly) free only, the projector on those
+    directions (None when there are none), and H's curvatures: a uniform eps I would bias a
+    level whose rows fix u, by eps / sigma_min^2 along a weak direction, for nothing."""
     lam, V = np.linalg.eigh(H)
     weak = lam < weak_below
     if not weak.any():
-        return H, None
+        return H, None, lam
     Vw = V[:, weak]
     # (a weak eigenvalue may come out of the rounding slightly negative)
-    return (V * np.where(weak, np.maximum(lam, 0.0) + eps, lam)) @ V.T, Vw @ Vw.T
+    return (V * np.where(weak, np.maximum(lam, 0.0) + eps, lam)) @ V.T, Vw @ Vw.T, lam
+
+
+def _widely_spread(curvatures: Array, commands: int) -> bool:
+    """Whether the solvers' answer, computed on P (the square of the rows' conditioning), is
+    worth polishing on the rows: always from POLISH_FROM commands (where the fuzz found
+    levels whose like weights still left 1e-9 residuals that should be 0), and for fewer when
+    a level's curvatures above rounding spread wider than POLISH_SPREAD (on a wheelchair's
+    two commands the polish would cost the qp tick half again, for levels the solvers already
+    meet: the equivalences to the analytic blends hold at 1e-7)."""
+    if commands >= POLISH_FROM:
+        return True
+    c = curvatures[curvatures > FAINT_CURVATURE]
+    return bool(c.size) and float(c.min()) < POLISH_SPREAD * float(c.max())
 
 
 _BOX2 = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
@@ -331,7 +348,8 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
     The regularisation is eps ||u||^2, not eps ||z||^2: among equal optima, the least command.
     For a level whose smallest weight is below POLISH_BELOW, whose slack the regularisation
     could buy, the unregularised (P, q) come next, for :func:`_proximal`, then the objective as
-    rows (R, c), f = |R x - c|^2 / 2, for :func:`_polish_rows`, and last which rows of G are
+    rows (R, c), f = |R x - c|^2 / 2, for :func:`_polish_rows` (None for a level whose
+    curvatures are alike, :func:`_widely_spread`), and last which rows of G are
     not the box's (those the solution must meet: the box's are clipped)."""
     u, N = held.u, held.N
     least = float(rho.min())
@@ -376,24 +394,27 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
     P = np.zeros((r + k, r + k))
     q = np.zeros(r + k)
     idx = np.arange(r)
+    rows, curvatures = None, np.zeros(0)
     Nu = u if N is None else N.T @ u  # for eps ||u||^2 = eps ||u_p + N z||^2
     if diagonal is not None:
         num, den = diagonal
         curv = den + eps * (den < weak_below)
         P[idx, idx] = curv
         q[:r] = curv * u - num
-        sq = np.sqrt(den)  # the objective as rows, sqrt(den) z - (num - den u) / sqrt(den)
-        rows = (np.diag(sq), np.divide(num - den * u, sq, out=np.zeros_like(sq), where=sq > 0))
+        if _widely_spread(den, n):  # the objective as rows, sqrt(den) z - (num - den u) / sqrt(den)
+            sq = np.sqrt(den)
+            rows = (np.diag(sq), np.divide(num - den * u, sq, out=np.zeros_like(sq), where=sq > 0))
     elif eq.any():
         Ae, be, re = AN[eq], l_[eq] - y[eq], rho[eq]
-        P[:r, :r], weak = _regularised((Ae.T * re) @ Ae, eps, weak_below)
+        P[:r, :r], weak, curvatures = _regularised((Ae.T * re) @ Ae, eps, weak_below)
         q[:r] = -(Ae.T * re) @ be
         if weak is not None:
             q[:r] += eps * (weak @ Nu)
     else:
         P[idx, idx] = eps
         q[:r] = eps * Nu
-    if diagonal is None:  # the objective as rows: sqrt(rho) (a u - b) and sqrt(rho) w
+    if diagonal is None and _widely_spread(np.concatenate([curvatures, rho[inter]]), n):
+        # the objective as rows: sqrt(rho) (a u - b) and sqrt(rho) w
         sq = np.sqrt(rho)
         R = np.zeros((rho.size, r + k))
         R[np.flatnonzero(eq), :r] = AN[eq] * sq[eq, None]
@@ -642,7 +663,8 @@ def _cascade(stack, has_eq, lo, hi, C0, d0, u, solver, fallback, regularisation,
             y = A @ (held.u + step(x))
             if np.abs(y - np.minimum(np.maximum(y, l_), h_)).max() > PROX_SLACK:
                 x = _proximal(*unregularised, G, h, x, by)
-        x = _polish_rows(*rows, G, h, x)
+        if rows is not None:
+            x = _polish_rows(*rows, G, h, x)
         spent += time.perf_counter() - t0
         refusals += [f"level {p + 1}: {err}" for err in errors]
         cand = held.u + step(x)
