@@ -231,6 +231,22 @@ def test_the_tree_is_reproducible_from_the_generators_seed():
     assert len(tree_arrays(c)[0]) != len(pa) or not np.array_equal(tree_arrays(c)[1], ea)
 
 
+def test_equal_nodes_are_told_apart_by_age_in_the_nearest_neighbour_distance():
+    """Children of one parent at saturated commands are equal states: without an order among them
+    OMPL's GNAT returns whichever its own random pivots reach first, and the tree differs between
+    runs of one seed (about one in 20). The older node must be strictly nearer to every sample."""
+    from planners.riskrrt.planner import _write
+
+    p = planner(0)
+    space = p._space
+    sample, older, newer = space.allocState(), space.allocState(), space.allocState()
+    _write(sample, (1.0, 0.5, 0.3, 0.7, 0.0), 0.0, 1.0, -1)
+    for state, node in ((older, 17), (newer, 18)):
+        _write(state, (0.1, 0.0, 0.05, 0.36, 0.07), 0.6, 0.9, node)
+    near, far = space.distance(sample, older), space.distance(sample, newer)
+    assert near < far and far - near < 1e-6  # an order, not a change of what is near
+
+
 def test_the_next_cycle_replays_the_last_branch_from_where_the_robot_is():
     p = planner(8, fan=())
     first = p.solve([0.0, 0.0, 0.0], [5.0, 0.0], {"t": 0.0}, 0.0, iterations=800)

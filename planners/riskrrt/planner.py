@@ -7,9 +7,10 @@ The tree. ``ompl.control.RRT`` grows states of the compound space
 
     SE2 (x, y, theta)  +  (v, omega)  +  time  +  probability of success  +  node id,
 
-success and id of weight 0 in the distance (nearest neighbours see the position, the heading with
+success of weight 0 in the distance (nearest neighbours see the position, the heading with
 ``heading_weight`` and the velocity with ``velocity_weight``; the time weighs 1 mm/s, only to break
-ties between nodes at one pose, ``_TIME_TIE``). An edge is ``edge_steps`` node steps
+ties between nodes at one pose, ``_TIME_TIE``, and the id 1 nm per node, ``_ID_TIE``, for nodes
+that are equal: children of one parent whose commands saturate at the rate bounds). An edge is ``edge_steps`` node steps
 of ``step`` seconds, each of ``slots`` command slots; the propagator follows a commanded velocity
 within the velocity box and the acceleration bound slot by slot (``motion``), so every branch
 respects both, and wraps the yaw (an unwrapped one breaks OMPL's SO2 distance and its nearest
@@ -95,6 +96,10 @@ _DRAWS = 1024  # samples drawn from the generator at a time
 # m/s: the time's weight in the distance, only to break ties: the stop chain's nodes share one pose,
 # and among equidistant nodes OMPL's nearest-neighbour structure picks by its own random pivots
 _TIME_TIE = 1e-3
+# m per node id: equal states (one parent's children at saturated commands, mirror images in a
+# symmetric scene) are equidistant from every sample, and OMPL's GNAT then returns whichever its
+# random pivots reach first (a different tree about one run in 20): the older node wins instead
+_ID_TIE = 1e-9
 
 
 def _wheelchair_limits() -> Limits:
@@ -217,7 +222,7 @@ def _compound_space(c: RiskRRTConfig) -> ob.CompoundStateSpace:
     vel = ob.RealVectorStateSpace(2)
     vel.setBounds(_bounds(c.limits.u_min, c.limits.u_max))
     space.addSubspace(vel, c.velocity_weight)
-    for lo, hi, weight in ((0.0, c.horizon, _TIME_TIE), (_DEAD, 1.0, 0.0), (-1.0, 2.0**52, 0.0)):  # time, success, id
+    for lo, hi, weight in ((0.0, c.horizon, _TIME_TIE), (_DEAD, 1.0, 0.0), (-1.0, 2.0**52, _ID_TIE)):  # time, success, id
         sub = ob.RealVectorStateSpace(1)
         sub.setBounds(_bounds([lo], [hi]))
         space.addSubspace(sub, weight)
