@@ -57,7 +57,7 @@ class Trivial(RiskRRT):
     """The same planner with no risk: every node has P_node = 0 and the bound is 1."""
 
     def _risk(self, scene, poses, times, slots):
-        return np.zeros(len(poses))
+        return np.zeros(len(poses)), np.zeros(len(poses))
 
     def solve(self, state, goal, snapshot, budget, iterations=None):
         return super().solve(state, goal, {"t": snapshot["t"]}, budget, iterations)

@@ -26,6 +26,12 @@ Where the printed text fails, the printed form is kept and a corrected one is th
 * 7.3.1 sets "eta = 0.5 (see (7.3))", but eta is fixed by the normalisation (it is 1 / P(v_op |
   X_t)) and plays no part in the argmax; it is not a parameter here. The thesis gives no value
   for delta, only "a minimum positive threshold" that gives the known goals priority.
+* 7.2.2 predicts anew only when the held goal is reached (d < d_min) or out of range
+  (d >= d_max). A goal the chair drives past at more than d_min to the side is neither until it
+  lies d_max behind: for seconds the chair is assisted toward a point behind it. The default
+  (``drop_passed``) also predicts anew once the held goal is behind the axle line in the
+  direction the stick drives (passed), and known goals already passed are not candidates;
+  ``drop_passed=False`` keeps the printed rule.
 * Figure 7.2 sets the random goal's third coordinate to phi_r*, an angle relative to the
   joystick; the goal's heading here is its bearing from the chair (the heading of a chair that
   drives straight there).
@@ -94,6 +100,8 @@ class GoalParams:
     u_min, u_max : the commands of full reverse / right and full forward / left deflection,
         to read the stick back from v_op (the inverse of ``qpctl.robots.joystick.to_box``).
     cut_sector_at_d_max : draw random goals below d_max only (module docstring).
+    drop_passed : predict anew when the held goal has been passed, and leave passed known goals
+        out (module docstring); False: the printed rule of 7.2.2.
     """
 
     r_min: float = 1.5
@@ -110,6 +118,7 @@ class GoalParams:
     u_min: Array = field(default_factory=lambda: _limits()[0])
     u_max: Array = field(default_factory=lambda: _limits()[1])
     cut_sector_at_d_max: bool = True
+    drop_passed: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "known_goals", _readonly(self.known_goals, 3))
@@ -338,19 +347,34 @@ def _choose(params, joy, candidates, known, likelihood, event) -> ShortTermGoal 
     )
 
 
-def needs_new_goal(params: GoalParams, state: ArrayLike, goal: ShortTermGoal | None) -> bool:
+def passed(state: Array, goals: Array, forward: float) -> NDArray[np.bool_]:
+    """Which goals (n, 3) lie behind the axle line in the direction the stick drives (ahead
+    when it reverses); none while the stick has no forward component (turning on the spot)."""
+    ahead = np.cos(bearings(state, goals) - state[2])
+    return np.sign(forward) * ahead < 0.0
+
+
+def needs_new_goal(params: GoalParams, state: ArrayLike, goal: ShortTermGoal | None,
+                   forward: float | None = None) -> bool:
     """7.2.2: predict anew when there is no goal, when it is reached (d < d_min) or when it is
-    out of range (d >= d_max)."""
+    out of range (d >= d_max); with ``params.drop_passed`` and the stick's ``forward``
+    deflection given, also when it has been passed (module docstring)."""
     if goal is None or goal.index < 0:
         return True
-    d = float(distances(np.asarray(state, dtype=float), goal.pose[None, :])[0])
-    return d < params.d_min or d >= params.d_max
+    s = np.asarray(state, dtype=float)
+    d = float(distances(s, goal.pose[None, :])[0])
+    if d < params.d_min or d >= params.d_max:
+        return True
+    return bool(params.drop_passed and forward is not None and passed(s, goal.pose[None, :], forward)[0])
 
 
-def _known_candidates(params: GoalParams, state: Array, surroundings: Surroundings) -> Array:
+def _known_candidates(params: GoalParams, joy: Joystick, surroundings: Surroundings) -> Array:
     known = np.vstack([params.known_goals, _readonly(surroundings.known_goals, 3)])
-    d = distances(state, known)
-    return known[(d >= params.d_min) & (d < params.d_max)]
+    d = distances(joy.state, known)
+    keep = (d >= params.d_min) & (d < params.d_max)
+    if params.drop_passed:
+        keep &= ~passed(joy.state, known, joy.axes[0])
+    return known[keep]
 
 
 def predict_goal(
@@ -375,12 +399,12 @@ def predict_goal(
         if previous is None:
             return _no_candidate(s, "zero_joystick")
         return replace(previous, event="zero_joystick")
-    if not needs_new_goal(params, s, previous):
+    if not needs_new_goal(params, s, previous, joy.axes[0]):
         kept = _choose(params, joy, previous.candidates, previous.known, likelihood, "kept")
         if kept is not None:
             i = previous.index
             return replace(kept, pose=previous.pose, index=i, confidence=float(kept.posterior[i]))
-    known = _known_candidates(params, s, surroundings)
+    known = _known_candidates(params, joy, surroundings)
     rand = random_goals(params, joy, rng, surroundings.free)
     candidates = np.vstack([known, rand])
     is_known = np.arange(candidates.shape[0]) < known.shape[0]

@@ -26,7 +26,9 @@ Euclidean V would ignore turning on the spot (Q - V equal for every goal), which
 drivers start most turns (the ``rot`` circuits of the WHILL traces).
 
 Arbitration (Dragan and Srinivasa's policy blending): full assistance toward the most probable
-goal when p(top 1) - p(top 2) > 0.4, otherwise none.
+goal when p(top 1) - p(top 2) > 0.4, otherwise none. The rule is the controller's
+(:mod:`qpctl.sharing.policy`, the ``policy_blend`` navigation mode); :func:`policy_blend` applies
+it to one command.
 """
 
 from __future__ import annotations
@@ -39,6 +41,8 @@ from scipy.special import logsumexp
 
 from qpctl.frames import wrap_angle
 from qpctl.robots import Unicycle
+from qpctl.sharing.linear import linear_blend
+from qpctl.sharing.policy import POLICY_MARGIN, policy_assistance, posterior_margin
 
 from .base import ShortTermGoal
 
@@ -63,7 +67,7 @@ class HindsightParams:
     dt: float = 0.05
     beta: float = 1.0
     max_prob: float = 0.99
-    margin: float = 0.4
+    margin: float = POLICY_MARGIN
 
     def __post_init__(self) -> None:
         vals = [self.v_max, self.v_reverse, self.omega_max, self.dt, self.beta]
@@ -144,14 +148,14 @@ class Arbitration:
     goal: int
 
 
-def policy_blend(posterior: ArrayLike, v_op: ArrayLike, v_r: ArrayLike, margin: float = HindsightParams.margin) -> Arbitration:
+def policy_blend(posterior: ArrayLike, v_op: ArrayLike, v_r: ArrayLike,
+                 margin: float = POLICY_MARGIN) -> Arbitration:
     """Policy blending: u = v_r (the robot's command toward the top goal) when p(top 1) -
     p(top 2) > margin, else u = v_op. With one goal, p(top 2) = 0."""
-    p = np.sort(np.asarray(posterior, dtype=float).ravel())[::-1]
+    p = np.asarray(posterior, dtype=float).ravel()
     if p.size == 0 or not np.all(np.isfinite(p)):
         raise ValueError("policy blending: the posterior must be finite and non-empty")
-    gap = p[0] - (p[1] if p.size > 1 else 0.0)
-    top = int(np.argmax(np.asarray(posterior, dtype=float).ravel()))
-    if gap > margin:
-        return Arbitration(np.asarray(v_r, dtype=float).reshape(2).copy(), 1.0, top)
-    return Arbitration(np.asarray(v_op, dtype=float).reshape(2).copy(), 0.0, -1)
+    top = int(np.argmax(p))
+    u_op, u_r = np.asarray(v_op, dtype=float).reshape(2), np.asarray(v_r, dtype=float).reshape(2)
+    A = policy_assistance(posterior_margin(p, top), 2, margin)
+    return Arbitration(linear_blend(u_op, u_r, A), float(A[0]), top if A[0] > 0 else -1)

@@ -30,6 +30,10 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, ValidationError, field_validator, model_validator
 
+from intent.goals import GoalParams
+from intent.hindsight import HindsightParams
+from intent.irl import DEFAULT_FEATURES
+from planners.goto import GoToGoal
 from planners.social_costs import InteractionSpace, PersonalSpace
 from qpctl.sharing import DoorwayAssistParams
 from qpctl.controller import DOORPOST_CLEARANCE, TASK_MODES, ControllerConfig, CorridorAssist, Interval
@@ -49,6 +53,7 @@ from qpctl.mpc import MPC_SOLVERS, MPCParams
 from qpctl.robots import Footprint, Limits, Omnidirectional, Unicycle
 
 from .geometry import footprint_world, polygon_point_distance, polygon_segment_distance
+from .users import DRIVER_FITS, TREMOR_HZ
 
 PACKAGE = Path(__file__).resolve().parent  # "configs/..." paths resolve here when not elsewhere
 CONFIGS = PACKAGE / "configs"  # package data; a checkout's top-level configs/ links here
@@ -192,6 +197,8 @@ class CalibrationError(Strict):
 CAMERA_ROLES = ("corridor", "door_right", "door_left")
 
 
+PEOPLE_TASKS = ("group_joining", "navigation")  # the tasks whose runs simulate world.people and world.groups
+
 # the models of qpctl.robots a floor-plan world can carry: bases whose state is the pose (the
 # bicycle's steering angle and an arm's joints have no place in it yet)
 BASE_MODELS = ("unicycle", "omnidirectional")
@@ -221,15 +228,18 @@ USER_PARAMS = {
     "drift": {"speed", "lookahead", "omega"},
     "jerky": {"speed", "lookahead", "amp", "rate"},
     "weak_right": {"speed", "lookahead", "omega_th"},
+    "tremor": {"speed", "lookahead", "amp", "amp_v", "freq", "band"},
+    "driver": {"lookahead", "setting"},  # the speed is the WHILL setting's (sim.users.DRIVER_FITS)
     "constant": {"v", "omega"},
 }
 
 
 class UserSpec(Strict):
-    model: Literal["ideal", "drift", "jerky", "weak_right", "constant"] = "ideal"
+    model: Literal["ideal", "drift", "jerky", "weak_right", "tremor", "driver", "constant"] = "ideal"
     params: dict[str, float] = {}
     haptic: Literal["none", "active", "passive"] = "none"  # a spring joystick with force feedback (4.8)-(4.10)
     goal: tuple[float, float] | None = None
+    route: list[tuple[float, float]] = []  # waypoints [x, y] driven through, in order, before the goal
 
     @model_validator(mode="after")
     def _known_params(self) -> "UserSpec":
@@ -237,7 +247,101 @@ class UserSpec(Strict):
         if unknown:
             raise ValueError(f"unknown parameter {sorted(unknown)[0]!r} of user {self.model} "
                              f"(known: {', '.join(sorted(USER_PARAMS[self.model]))})")
+        if self.model == "driver" and self.params.get("setting", 1) not in DRIVER_FITS:
+            raise ValueError(f"user driver: setting must be one of {', '.join(map(str, DRIVER_FITS))}")
+        if self.model == "tremor" and not self.params.get("freq", TREMOR_HZ) > self.params.get("band", 2.0) / 2 >= 0:
+            raise ValueError("user tremor: need freq > band / 2 >= 0")
+        if self.model == "tremor" and min(self.params.get("amp", 0.0), self.params.get("amp_v", 0.0)) < 0:
+            raise ValueError("user tremor: amp and amp_v must be non-negative")
         return self
+
+
+# -- intention (issue 11: predicted short-term goals feed the planner, P_g weighs A) -------------
+class BayesSpec(Strict):
+    """intention.params of the ``bayes`` predictor (intent.goals.GoalParams, whose defaults
+    these are; 7.2.2, 7.3.1, 8.5.2). u_min, u_max: the commands of full reverse / right and
+    full forward / left stick deflection (None: the robot's limits)."""
+
+    r_min: float = Field(_default(GoalParams, "r_min"), gt=0)
+    r_max: float = Field(_default(GoalParams, "r_max"), gt=0)
+    phi_r: float = Field(_default(GoalParams, "phi_r"), gt=0, le=np.pi)
+    d_min: float = Field(_default(GoalParams, "d_min"), gt=0)
+    d_max: float = Field(_default(GoalParams, "d_max"), gt=0)
+    D: float = Field(_default(GoalParams, "D"), gt=0)
+    delta: float = Field(_default(GoalParams, "delta"), gt=0)
+    n_random: int = Field(_default(GoalParams, "n_random"), ge=0)
+    draws: int = Field(_default(GoalParams, "draws"), ge=1)
+    deadband: float = Field(_default(GoalParams, "deadband"), ge=0, lt=1)
+    cut_sector_at_d_max: bool = _default(GoalParams, "cut_sector_at_d_max")
+    drop_passed: bool = _default(GoalParams, "drop_passed")
+    u_min: tuple[float, float] | None = None
+    u_max: tuple[float, float] | None = None
+
+
+class HindsightSpec(Strict):
+    """intention.params of the ``hindsight`` predictor (intent.hindsight.HindsightParams, whose
+    defaults these are); its speeds are the robot's limits and its period the scenario's dt."""
+
+    beta: float = Field(_default(HindsightParams, "beta"), gt=0)
+    max_prob: float = Field(_default(HindsightParams, "max_prob"), gt=0, lt=1)
+
+
+class GoalsSpec(Strict):
+    """The known goals: every door (its centre on the wall line, facing out of the corridor),
+    the meeting point of every group (6.3, qpctl.fformation), and ``poses`` [x, y, theta]."""
+
+    doors: bool = True
+    meeting_points: bool = True
+    poses: list[tuple[float, float, float]] = []
+
+
+class PlannerSpec(Strict):
+    """The planner toward the predicted goal (planners.goto.GoToGoal, whose defaults these are),
+    replanned every ``period`` seconds (0: every tick) and on every new goal."""
+
+    speed: float = Field(_default(GoToGoal, "speed"), gt=0)
+    k_v: float = Field(_default(GoToGoal, "k_v"), gt=0)
+    k_w: float = Field(_default(GoToGoal, "k_w"), gt=0)
+    horizon: int = Field(_default(GoToGoal, "horizon"), ge=1)
+    period: float = Field(0.0, ge=0)
+
+
+class IntentionSpec(Strict):
+    """``intention``: the predictor (``bayes``, intent.goals; ``hindsight``, the baseline of
+    intent.hindsight), its ``params``, the likelihood of the bayes predictor (``direction``: (7.4)
+    corrected; ``learned``: exp(-theta^T f) of (8.6) with ``theta`` over the features of
+    intent.irl.DEFAULT_FEATURES), the known goals, the planner, and ``confidence``: ``predicted``
+    (P_g weighs the assistance, 7.2.3) or ``one`` (P_g = 1, the assistance of (7.8)-(7.9) alone)."""
+
+    predictor: Literal["bayes", "hindsight"] = "bayes"
+    params: dict[str, Any] = {}
+    likelihood: Literal["direction", "learned"] = "direction"
+    theta: list[float] | None = None
+    goals: GoalsSpec = GoalsSpec()
+    planner: PlannerSpec = PlannerSpec()
+    confidence: Literal["predicted", "one"] = "predicted"
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "IntentionSpec":
+        spec = BayesSpec if self.predictor == "bayes" else HindsightSpec
+        unknown = set(self.params) - set(spec.model_fields)
+        if unknown:
+            raise ValueError(f"unknown parameter {sorted(unknown)[0]!r} of predictor {self.predictor} "
+                             f"(known: {', '.join(spec.model_fields)})")
+        if (self.likelihood == "learned") != (self.theta is not None):
+            raise ValueError("likelihood learned needs theta, and theta needs likelihood learned")
+        if self.theta is not None and (self.predictor != "bayes" or len(self.theta) != len(DEFAULT_FEATURES)):
+            raise ValueError(f"theta: {len(DEFAULT_FEATURES)} weights ({', '.join(DEFAULT_FEATURES)}) "
+                             "of the bayes predictor's learned cost")
+        try:
+            self.predictor_params()
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            raise ValueError(f"params.{'.'.join(str(x) for x in err['loc'])}: {err['msg']}") from None
+        return self
+
+    def predictor_params(self) -> BayesSpec | HindsightSpec:
+        return (BayesSpec if self.predictor == "bayes" else HindsightSpec).model_validate(self.params)
 
 
 class Scenario(Strict):
@@ -251,6 +355,7 @@ class Scenario(Strict):
     robot: RobotSpec = RobotSpec()
     user: UserSpec = UserSpec()
     controller: dict[str, Any] = {}
+    intention: IntentionSpec | None = None
 
     @model_validator(mode="after")
     def _task_mode(self) -> "Scenario":
@@ -262,10 +367,19 @@ class Scenario(Strict):
             raise ValueError("task doorway_passing needs a door in world.corridor.doors")
         if self.task == "group_joining" and not self.world.groups:
             raise ValueError("task group_joining needs a group in world.groups")
-        if self.task != "group_joining" and (self.world.people or self.world.groups):
-            # the simulator moves people and reports them to the controller for group_joining
+        if self.task not in PEOPLE_TASKS and (self.world.people or self.world.groups):
+            # the simulator moves people and reports them to the controller for these tasks
             # only, so elsewhere they would silently be ignored
-            raise ValueError(f"world.people and world.groups are simulated for task group_joining only, not {self.task}")
+            raise ValueError(f"world.people and world.groups are simulated for tasks {' and '.join(PEOPLE_TASKS)} "
+                             f"only, not {self.task}")
+        if self.intention is not None and self.task != "navigation":
+            raise ValueError(f"intention: the predicted goal is the reference of task navigation, not {self.task}")
+        if self.intention is not None and self.robot.model != "unicycle":
+            raise ValueError("intention: the predictors read a unicycle's (v, omega) stick; "
+                             "robot.model must be unicycle")
+        if self.mode == "policy_blend" and self.intention is None:
+            raise ValueError("mode policy_blend blends by the goal's posterior: "
+                             "the scenario needs an intention block")
         return self
 
 

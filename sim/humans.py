@@ -198,6 +198,7 @@ def visible(pose: Array, mount: Mount, max_range: float, points: Array) -> Array
     return (np.hypot(rel[:, 0], rel[:, 1]) <= max_range) & (bearing <= mount.fov / 2)
 
 
+SOCIAL_COLUMNS = ("people_distance", "intimate_distance", "o_space_clearance", "encroaching")  # social_measures
 TRACK_MEMORY = 10.0  # s a person out of the laser's view stays tracked (ours)
 JOIN_TOLERANCE = (0.1, np.deg2rad(5.0))  # joined: within 0.1 m of the meeting point, facing V_i within 5 deg
 JOIN_MARGIN = 0.1  # m the footprint keeps from the O-space boundary at the meeting point (ours)
@@ -215,6 +216,16 @@ def target_meeting(crowd: Crowd, pose: Array, mount: Mount, footprint: Footprint
                          mount=mount)
 
 
+def people_rows(pose: Array, crowd: Crowd, seen: NDArray[np.bool_]) -> Array:
+    """The people ``seen`` (bool per person of ``crowd.poses()``) as (n, 4) rows x, y, vx, vy in
+    the robot frame of ``pose``."""
+    if not seen.any():
+        return np.zeros((0, 4))
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    R = np.array([[c, -s], [s, c]])
+    return np.hstack([(crowd.poses()[seen, :2] - pose[:2]) @ R, crowd.velocities()[seen] @ R])
+
+
 def observe_group(pose: Array, mount: Mount, max_range: float, crowd: Crowd, footprint: Footprint,
                   tracked: Array | None = None,
                   meeting: MeetingPoint | None = None) -> tuple[GroupFeatures | None, Array]:
@@ -228,13 +239,11 @@ def observe_group(pose: Array, mount: Mount, max_range: float, crowd: Crowd, foo
     otherwise miss a group 6 m away), but it must be inside the field of view, so the robot
     still has to turn toward it first (6.3).
     """
-    poses, vel = crowd.poses(), crowd.velocities()
+    poses = crowd.poses()
     seen = visible(pose, mount, max_range, poses[:, :2]) if len(poses) else np.zeros(0, dtype=bool)
     if tracked is not None:
         seen = seen | tracked
-    c, s = np.cos(pose[2]), np.sin(pose[2])
-    R = np.array([[c, -s], [s, c]])
-    people = np.hstack([(poses[seen, :2] - pose[:2]) @ R, vel[seen] @ R]) if seen.any() else np.zeros((0, 4))
+    people = people_rows(pose, crowd, seen)
     group = None
     if crowd.groups:
         g = crowd.groups[0]
@@ -309,21 +318,50 @@ class GroupScene:
         return cls(Crowd.from_spec(as_dict, g_dict), laser, max_range, footprint, personal or PersonalSpace(),
                    walls=np.zeros((0, 4)) if walls is None else np.asarray(walls, dtype=float))
 
-    def observation(self, t: float, pose: Array) -> dict:
-        """The Observation fields ``group``, ``people`` and ``obstacles`` (the laser's returns
-        from the walls) at ``pose``. A person who left the field of view stays tracked for
-        ``TRACK_MEMORY`` seconds (a tracker's prediction; here the true state), so someone
-        walking into the laser's blind rear sector is not forgotten the moment they enter it."""
+    def _tracked(self, t: float, pose: Array) -> Array:
+        """Who the tracker keeps at t: in the laser's view now, or seen within ``TRACK_MEMORY``."""
         poses = self.crowd.poses()
         now = visible(pose, self.laser, self.max_range, poses[:, :2]) if len(poses) else np.zeros(0, dtype=bool)
         if self._last_seen is None:
             self._last_seen = np.full(len(poses), -np.inf)
         self._last_seen[now] = t
+        return t - self._last_seen <= TRACK_MEMORY
+
+    def observation(self, t: float, pose: Array) -> dict:
+        """The Observation fields ``group``, ``people`` and ``obstacles`` (the laser's returns
+        from the walls) at ``pose``. A person who left the field of view stays tracked for
+        ``TRACK_MEMORY`` seconds (a tracker's prediction; here the true state), so someone
+        walking into the laser's blind rear sector is not forgotten the moment they enter it."""
+        tracked = self._tracked(t, pose)
         self._meeting = target_meeting(self.crowd, pose, self.laser, self.footprint)
         group, people = observe_group(pose, self.laser, self.max_range, self.crowd, self.footprint,
-                                      t - self._last_seen <= TRACK_MEMORY, self._meeting)
+                                      tracked, self._meeting)
         return {"group": group, "people": people,
                 "obstacles": laser_scan(pose, self.laser, self.max_range, self.walls)}
+
+    def people_seen(self, t: float, pose: Array) -> Array:
+        """The Observation's ``people`` alone (a navigation run: no group to join, no scan)."""
+        return people_rows(pose, self.crowd, self._tracked(t, pose))
+
+    def record_social(self, t: float, pose: Array) -> None:
+        """The social measures of the tick (:func:`social_measures`), SOCIAL_COLUMNS."""
+        for k, v in social_measures(pose, self.footprint, self.crowd, self.personal, self._samples).items():
+            self.rows.setdefault(k, []).append(v)
+
+    def social_metrics(self) -> dict:
+        """``min_distance_people``, ``people_collisions``, ``social_encroachments``,
+        ``intimate_entries`` and, with a group, ``o_space_entries`` and ``min_o_space_clearance``
+        (None without one) over the recorded ticks (:meth:`metrics`)."""
+        r = {k: np.asarray(self.rows[k], dtype=float) for k in SOCIAL_COLUMNS}
+        grouped = bool(self.crowd.groups)
+        return {
+            "min_distance_people": float(np.min(r["people_distance"])),
+            "people_collisions": _entries(r["people_distance"] <= 0.0),
+            "social_encroachments": _entries(r["encroaching"] > 0),
+            "intimate_entries": _entries(r["intimate_distance"] < 0.45),
+            "o_space_entries": _entries(r["o_space_clearance"] < 0.0) if grouped else 0,
+            "min_o_space_clearance": float(np.min(r["o_space_clearance"])) if grouped else None,
+        }
 
     def record(self, t: float, pose: Array, u: Array, group: GroupFeatures | None) -> None:
         m = social_measures(pose, self.footprint, self.crowd, self.personal, self._samples)
@@ -368,12 +406,7 @@ class GroupScene:
         seen = np.nonzero(r["members_in_view"] > 0)[0]
         kept = bool(seen.size and np.all(r["members_in_view"][seen[0]:] > 0))
         return {
-            "min_distance_people": float(np.min(r["people_distance"])),
-            "people_collisions": _entries(r["people_distance"] <= 0.0),
-            "social_encroachments": _entries(r["encroaching"] > 0),
-            "intimate_entries": _entries(r["intimate_distance"] < 0.45),
-            "o_space_entries": _entries(r["o_space_clearance"] < 0.0),
-            "min_o_space_clearance": float(np.min(r["o_space_clearance"])),
+            **self.social_metrics(),
             "meeting_error": float(r["meeting_error"][-1]),
             "facing_error_deg": float(np.rad2deg(r["facing_error"][-1])),
             "z_error": float(r["z_error"][-1]), "x_error": float(r["x_error"][-1]), "l_error": float(r["l_error"][-1]),
@@ -382,6 +415,28 @@ class GroupScene:
             "path_length": path,
             "in_view_after_turn": kept,
         }
+
+
+def social_clearance(scene, pose: Array, outline: Array) -> float:
+    """The distance from the footprint to the nearest social space, d_A of (7.8) for people
+    (7.2.3: the closest pose inside a personal or interaction space): the least signed distance
+    of the footprint's ``outline`` points (robot frame) to the boundaries of ``scene``
+    (:meth:`planners.social_costs.SocialScene.boundary_distance`), 0 once inside one."""
+    if not (scene.n_people or scene.n_groups):
+        return np.inf
+    d = scene.boundary_distance(footprint_world(pose, outline), 0.0).distance
+    return float(max(np.min(d), 0.0))
+
+
+def footprint_outline(footprint: Footprint, spacing: float) -> Array:
+    """Points along the footprint rectangle's edges (robot frame), about ``spacing`` apart:
+    outside every space, the nearest point of the footprint to a convex-ish space is on them."""
+    c = footprint.corners()
+    pts = []
+    for a, b in zip(c, np.roll(c, -1, axis=0)):
+        n = max(1, int(np.ceil(np.hypot(*(b - a)) / spacing)))
+        pts.append(a + np.linspace(0.0, 1.0, n, endpoint=False)[:, None] * (b - a))
+    return np.vstack(pts)
 
 
 def footprint_samples(footprint: Footprint, spacing: float) -> Array:

@@ -20,7 +20,8 @@ import numpy as np
 from qpctl.fformation import BODY_RADIUS
 
 from .geometry import footprint_world
-from .humans import Crowd, target_meeting
+from .humans import SOCIAL_COLUMNS, Crowd, target_meeting
+from .intention import INTENT_COLUMNS
 from .runner import COLUMNS, GROUP_COLUMNS, Run
 
 
@@ -46,7 +47,8 @@ def write_result(run: Run, out: Path) -> None:
 
 
 def write_trajectory(run: Run, out: Path) -> None:
-    columns = list(COLUMNS) + [c for c in GROUP_COLUMNS if c in run.rows]
+    extra = list(GROUP_COLUMNS) + [c for c in SOCIAL_COLUMNS if c not in GROUP_COLUMNS] + list(INTENT_COLUMNS)
+    columns = list(COLUMNS) + [c for c in extra if c in run.rows]
 
     def write(fh):
         w = csv.writer(fh)
@@ -67,6 +69,7 @@ def _fmt(v) -> str:
 
 SENT, USER = "tab:blue", "tab:orange"  # the command sent, the user's command
 WALL, PERSON, OSPACE, MEETING, GOAL = "k", "tab:purple", "tab:green", "tab:red", "tab:red"
+PREDICTED = "tab:olive"  # the predicted short-term goals and their confidence P_g
 TIME_PANEL = 1.6  # in, the height of each time panel
 WALL_NEAR = 3.0  # m: a group run's figure shows the wall clearance when it comes this close
 FIG_WIDTH = 9.0  # in
@@ -80,7 +83,7 @@ class People:
     tracks: np.ndarray  # (ticks, people, 3): x, y, theta
     o_spaces: list[tuple[np.ndarray, float]]  # each group's O-space at the start: centre, radius
     o_spaces_end: list[tuple[np.ndarray, float]]  # and at the end
-    meeting: np.ndarray  # (3,) the first group's meeting pose at the end of the run
+    meeting: np.ndarray | None  # (3,) the first group's meeting pose at the end of the run (None: no group)
 
 
 def replay_people(run: Run) -> People | None:
@@ -98,8 +101,9 @@ def replay_people(run: Run) -> People | None:
         if i + 1 < len(poses):  # the runner steps the people with the pose after the tick
             crowd.step(scn.dt, footprint_world(poses[i + 1], corners))
     end = [(g.formation().o_center.copy(), g.formation().o_radius) for g in crowd.groups]
-    meeting = target_meeting(crowd, poses[-1], setup.laser[0], setup.robot.footprint).pose
-    return People(np.asarray(tracks), start, end, np.asarray(meeting, dtype=float))
+    meeting = (np.asarray(target_meeting(crowd, poses[-1], setup.laser[0], setup.robot.footprint).pose, dtype=float)
+               if crowd.groups else None)
+    return People(np.asarray(tracks), start, end, meeting)
 
 
 def _goal(run: Run) -> np.ndarray | None:
@@ -115,11 +119,15 @@ def _extent(run: Run, paths: dict[str, Run], people: People | None) -> tuple[np.
     around, and both walls of a corridor."""
     pts = [np.column_stack([p.rows["x"], p.rows["y"]]) for p in paths.values()]
     if people is not None:
-        pts += [people.tracks[:, :, :2].reshape(-1, 2), people.meeting[None, :2]]
+        pts.append(people.tracks[:, :, :2].reshape(-1, 2))
+        if people.meeting is not None:
+            pts.append(people.meeting[None, :2])
         pts += [c[None, :] + rad * np.array([[1, 1], [-1, -1]]) for c, rad in people.o_spaces + people.o_spaces_end]
     goal = _goal(run)
     if goal is not None:
         pts.append(goal[None, :])
+    walls = np.asarray(run.setup.scenario.world.walls, dtype=float).reshape(-1, 4)
+    pts.append(walls.reshape(-1, 2))  # the extra walls: a hallway beside the corridor
     pts = np.vstack(pts)
     lo, hi = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0
     if people is None:
@@ -171,10 +179,14 @@ def _draw_map(a, run: Run, paths: dict[str, Run], people: People | None, lo: np.
             a.add_patch(Circle(c1, r1, fc="none", ec=OSPACE, lw=1.2))
             if np.hypot(*(c1 - c0)) > 1e-6:  # a moving group: its O-space at the start, dashed
                 a.add_patch(Circle(c0, r0, fc="none", ec=OSPACE, lw=0.8, ls="--"))
-        a.plot([], [], color=OSPACE, label="O-space")
+        if people.o_spaces:
+            a.plot([], [], color=OSPACE, label="O-space")
         m = people.meeting
-        a.plot(m[0], m[1], "*", color=MEETING, ms=12, label="meeting point (at the end)")
-        a.arrow(m[0], m[1], 0.5 * np.cos(m[2]), 0.5 * np.sin(m[2]), color=MEETING, width=0.02)
+        if m is not None and run.setup.scenario.task == "group_joining":
+            a.plot(m[0], m[1], "*", color=MEETING, ms=12, label="meeting point (at the end)")
+            a.arrow(m[0], m[1], 0.5 * np.cos(m[2]), 0.5 * np.sin(m[2]), color=MEETING, width=0.02)
+    if len(paths) == 1 and "goal_x" in run.rows:
+        _draw_predictions(a, run.rows)
     goal = _goal(run)
     if goal is not None:
         a.plot(*goal, "x", color=GOAL, ms=10, mew=2, label="goal")
@@ -182,7 +194,8 @@ def _draw_map(a, run: Run, paths: dict[str, Run], people: People | None, lo: np.
     a.set_ylim(lo[1], hi[1])
     a.set_aspect("equal", adjustable="box")
     a.xaxis.set_major_locator(MaxNLocator(nbins=12, steps=[1, 2, 5, 10]))
-    if people is None:  # a corridor's map is too flat for more than its walls and centre line
+    if people is None and not setup.scenario.world.walls:
+        # a corridor's map is too flat for more than its walls and centre line
         half = setup.world.width / 2
         a.set_yticks([-half, 0.0, half])
     else:
@@ -191,6 +204,20 @@ def _draw_map(a, run: Run, paths: dict[str, Run], people: People | None, lo: np.
     a.set_xlabel("x [m]", fontsize=8)
     a.set_ylabel("y [m]", fontsize=8)
     _legend(a)
+
+
+def _draw_predictions(a, r) -> None:
+    """The predicted short-term goals: each new prediction (olive, hollow for a random goal,
+    filled for a known one) joined to where the chair stood when it was made."""
+    new = np.flatnonzero(np.asarray(r["goal_event"]) == "predicted")
+    for known, marker, name in ((0.0, "o", "predicted goal (random)"), (1.0, "D", "predicted goal (known)")):
+        k = new[np.asarray(r["goal_known"], dtype=float)[new] == known]
+        if not k.size:
+            continue
+        for i in k:
+            a.plot([r["x"][i], r["goal_x"][i]], [r["y"][i], r["goal_y"][i]], color=PREDICTED, lw=0.5, alpha=0.5)
+        face = "none" if known == 0 else PREDICTED
+        a.plot(r["goal_x"][k], r["goal_y"][k], marker, color=PREDICTED, ms=5, mfc=face, ls="none", label=name)
 
 
 def _legend(a) -> None:
@@ -225,8 +252,11 @@ def _panels(run: Run) -> list[tuple[str, list[tuple[str, str, dict]]]]:
                    ("theta_m [rad]", [("theta_m", "theta_m", dict(color="C3"))]),
                    (act, [("alpha_v", "alpha_v", dict(color="C0")), ("alpha_omega", "alpha_omega", dict(color="C1")),
                           ("h_xf", "h(x_f), activation", dict(color="C2", ls=":")),
-                          ("h_theta_m", "h(theta_m), activation", dict(color="C3", ls=":"))]),
-                   ("clearance [m]", [("clearance", "footprint to the walls", dict(color="k"))])]
+                          ("h_theta_m", "h(theta_m), activation", dict(color="C3", ls=":")),
+                          ("goal_confidence", "P_g, goal confidence", dict(color=PREDICTED, ls="-.")),
+                          ("goal_margin", "goal's posterior margin", dict(color=PREDICTED, ls=":"))]),
+                   ("clearance [m]", [("clearance", "footprint to the walls", dict(color="k")),
+                                      ("people_distance", "footprint to the nearest person", dict(color=PERSON))])]
     panels += [("v [m/s]", [("v_op_raw", "user's command", user), ("v", "command sent", sent)]),
                ("omega [rad/s]", [("omega_op_raw", "user's command", user), ("omega", "command sent", sent)])]
     return [(lab, [c for c in cols if c[0] in r]) for lab, cols in panels]

@@ -14,7 +14,7 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from planners.social_costs import PersonalSpace
+from planners.social_costs import InteractionSpace, PersonalSpace
 from qpctl.controller import Command, ControllerConfig, Observation, SharedController
 from qpctl.features.corridor import CorridorFeatures
 from qpctl.frames import Mount
@@ -25,7 +25,8 @@ from qpctl.robots import Omnidirectional, Unicycle
 from . import sensors
 from .config import (ConfigError, Scenario, check_start, load_controller, load_laser, load_robot, load_scenario, load_social,
                      validate)
-from .humans import GroupScene
+from .humans import SOCIAL_COLUMNS, GroupScene, footprint_outline, social_clearance
+from .intention import INTENT_COLUMNS, INTENT_STREAM, IntentionLoop, IntentionSetup, build_intention, crowd_scene
 from .geometry import footprint_world, polygon_point_distance, polygon_segment_distance
 from .metrics import summarise
 from .users import IdealUser, make_user
@@ -54,8 +55,15 @@ class Setup:
     models: dict[str, Mount]
     controller: ControllerConfig
     door: Door | None
-    laser: tuple[Mount, float] | None = None  # group_joining: the true laser and its range
-    personal: PersonalSpace | None = None  # group_joining: the personal space encroachments are measured with
+    laser: tuple[Mount, float] | None = None  # runs with people: the true laser and its range
+    personal: PersonalSpace | None = None  # runs with people: the personal space encroachments are measured with
+    interaction: InteractionSpace | None = None  # runs with people: the groups' interaction spaces
+    intention: IntentionSetup | None = None  # navigation with an intention block (sim.intention)
+
+    @property
+    def people(self) -> bool:
+        """The run simulates people (group_joining, or navigation in a world with people)."""
+        return self.laser is not None
 
 
 @dataclass
@@ -84,15 +92,20 @@ def prepare(scn: Scenario, base: Path, mode: str | None = None, seed: int | None
     ctrl = load_controller(scn, base, robot, models)
     if door is not None:
         ctrl = replace(ctrl, door_mount=models["door_left" if door.side == "left" else "door_right"])
-    laser = load_laser(scn.robot, base) if scn.task == "group_joining" else None
-    personal = load_social().personal() if laser is not None else None
-    if laser is not None:
+    with_people = scn.task == "group_joining" or bool(scn.world.people or scn.world.groups)
+    laser = load_laser(scn.robot, base) if with_people else None
+    social = load_social() if laser is not None else None
+    personal = social.personal() if social is not None else None
+    intention = (build_intention(scn.intention, world, robot, scn.dt, len(scn.world.groups))
+                 if scn.intention is not None else None)
+    if scn.task == "group_joining":
         try:  # the people and the group as the laser sees them from the start: bad geometry ends here
             GroupScene.from_world(scn.world.people, scn.world.groups, *laser, robot.footprint, personal).observation(
                 0.0, np.asarray(scn.robot.start, dtype=float))
         except ValueError as exc:
             raise ConfigError(f"world: {exc}") from None
-    return Setup(scn, world, robot, cams, models, ctrl, door, laser, personal)
+    return Setup(scn, world, robot, cams, models, ctrl, door, laser, personal,
+                 social.interaction() if social is not None else None, intention)
 
 
 def run_variant(scenario: str | Path, controller: dict | None = None, user: dict | None = None,
@@ -130,17 +143,18 @@ def stick_command(robot, v: Array) -> Array:
     return v if robot.m == 2 else np.array([v[0], 0.0, v[1]])
 
 
-def observe(setup: Setup, t: float, pose: Array, v_op: Array, route=None) -> Observation:
+def observe(setup: Setup, t: float, pose: Array, v_op: Array, route=None, clearance: float | None = None) -> Observation:
     """What the controller receives: the true cameras' features (doorposts measured through
     the model's height) and, for navigation, the route follower's v_r and the distance to
-    danger (the footprint's clearance, as a laser would give it). ``v_op`` is the user's
-    (forward, turn), given to the robot through :func:`stick_command`."""
+    danger (the footprint's clearance, as a laser would give it; ``clearance`` when the caller
+    has it already). ``v_op`` is the user's (forward, turn), given to the robot through
+    :func:`stick_command`."""
     corridor: CorridorFeatures = sensors.corridor_features(pose, setup.cameras["corridor"], setup.world.width)
     v_op = stick_command(setup.robot, v_op)
     if setup.scenario.task == "navigation":
         v_r = stick_command(setup.robot, route.intended(t, pose)) if route is not None else None
-        return Observation(t=t, v_op=v_op, joystick_t=t, corridor=corridor, v_r=v_r,
-                           danger_distance=clearances(setup, pose)[0])
+        d = clearances(setup, pose)[0] if clearance is None else clearance
+        return Observation(t=t, v_op=v_op, joystick_t=t, corridor=corridor, v_r=v_r, danger_distance=d)
     posts = ()
     if setup.door is not None:
         role = "door_left" if setup.door.side == "left" else "door_right"
@@ -197,8 +211,10 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
     scn = setup.scenario
     rng = np.random.default_rng(scn.seed)
     goal = np.array(scn.user.goal if scn.user.goal is not None else (setup.world.length - 2.0, 0.0))
-    user = make_user(scn.user.model, scn.user.params, goal, rng, scn.duration)
-    route = IdealUser(goal=goal)  # the robot's own route follower: v_r of (7.7) for navigation
+    path = user_route(scn, goal)
+    user = make_user(scn.user.model, scn.user.params, goal, rng, scn.duration, path, scn.dt)
+    # the robot's own route follower: v_r of (7.7) for navigation, unless the intention plans it
+    route = IdealUser(goal=goal, route=path) if setup.intention is None else None
     ctrl = SharedController(setup.controller, setup.robot)
     pose = np.array(scn.robot.start, dtype=float)
     n = int(round(scn.duration / scn.dt))
@@ -208,17 +224,36 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
     stick = SpringJoystick(u_scale=setup.controller.force.u_scale)
     force = np.zeros(2)
     scene = (GroupScene.from_world(scn.world.people, scn.world.groups, *setup.laser, setup.robot.footprint,
-                                   setup.personal, setup.world.segments) if setup.laser is not None else None)
+                                   setup.personal, setup.world.segments) if setup.people else None)
+    joining = scn.task == "group_joining"
+    outline = footprint_outline(setup.robot.footprint, 0.05)
+    intent = (IntentionLoop(setup.intention, np.random.default_rng([scn.seed, INTENT_STREAM]),
+                            scene.crowd if scene is not None else None, pose) if setup.intention is not None else None)
+    if intent is not None:
+        rows.update({c: [] for c in INTENT_COLUMNS})
+    # a standing crowd's social spaces are the same every tick: built once
+    standing = scene is not None and not scene.crowd.walkers and all(not g.velocity.any() for g in scene.crowd.groups)
+    social = None
     for k in range(n + 1):
         t = k * scn.dt
         v_int = user.intended(t, pose)
-        v_cmd, v_f = user.command(v_int), None
+        v_cmd, v_f = user.command(v_int, t), None
         if scn.user.haptic != "none":
             # the hand holds the stick where it means to; last tick's force moves it (4.8)
             v_cmd, v_f = stick.command(stick.intended_for(v_cmd), force)
-        obs = observe(setup, t, pose, v_cmd, route)
-        if scene is not None:
+        clear, door_clear = clearances(setup, pose)
+        obs = observe(setup, t, pose, v_cmd, route, clear)
+        if scene is not None and joining:
             obs = replace(obs, **scene.observation(t, pose))
+        elif scene is not None:
+            if social is None or not standing:
+                social = crowd_scene(scene.crowd, setup.personal, setup.interaction)
+            obs = _with_people(obs, scene, social, t, pose, outline)
+        if intent is not None:
+            predicted = intent.step(t, pose, obs.v_op, social)
+            obs = replace(obs, reference=predicted.reference)
+            for c, v in predicted.row().items():
+                rows[c].append(v)
         if sense is not None:
             obs = sense(setup, pose, obs, u_prev)
         if scn.user.haptic == "passive":
@@ -229,12 +264,13 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
         cmd = ctrl.step(obs)
         step_us = (time.perf_counter() - t0) * 1e6
         violation = not setup.robot.level0(pose, u_prev, scn.dt).contains(cmd.u, tol=1e-9)
-        clear, door_clear = clearances(setup, pose)
         _record(rows, t, pose, obs, cmd, v_int, clear, door_clear, violation, step_us, _true_r(setup, pose))
-        if scene is not None:
+        if scene is not None and joining:
             scene.record(t, pose, cmd.u, obs.group)
             if scene.settled(SETTLE_WINDOW, scn.dt):
                 break
+        elif scene is not None:
+            scene.record_social(t, pose)
         crossed = crossed or door_crossed(setup, pose)
         if _finished(setup, pose, crossed):
             break
@@ -247,7 +283,12 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
     arrays = {c: np.asarray(v) for c, v in rows.items()}
     through = crossed and (scn.mode == "autonomous" or _beyond(setup.door, pose) >= THROUGH_DEPTH)
     result = summarise(setup, arrays, goal, through)
-    if scene is not None:
+    if scene is not None and not joining:
+        arrays.update({c: np.asarray(scene.rows[c], dtype=float) for c in SOCIAL_COLUMNS})
+        social_m = scene.social_metrics()
+        result["metrics"]["collisions"] += social_m["people_collisions"]
+        result["metrics"].update(social_m)
+    elif scene is not None:
         arrays.update({c: np.asarray(scene.rows[c], dtype=float) for c in GROUP_COLUMNS})
         group = scene.metrics()
         result["metrics"]["collisions"] += group["people_collisions"]
@@ -255,6 +296,22 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
         result["metrics"]["time_to_goal"] = group["time_to_join"]
         result["metrics"].update(group)
     return Run(setup, arrays, result)
+
+
+def _with_people(obs: Observation, scene: GroupScene, social, t: float, pose: Array, outline: Array) -> Observation:
+    """A navigation run with people: the controller gets the people the laser sees, and d_A of
+    (7.8) is the nearer of the walls and the social spaces (7.2.3: the closest place that is an
+    obstacle or part of a personal or interaction space)."""
+    d = min(obs.danger_distance, social_clearance(social, pose, outline))
+    return replace(obs, people=scene.people_seen(t, pose), danger_distance=d)
+
+
+def user_route(scn: Scenario, goal: Array) -> Array | None:
+    """The polyline the simulated user (and the route follower) pursues: the start, the
+    scenario's ``user.route`` waypoints and the goal; None without waypoints (the centre line)."""
+    if not scn.user.route:
+        return None
+    return np.vstack([np.asarray(scn.robot.start[:2], dtype=float), np.asarray(scn.user.route, dtype=float), goal[:2]])
 
 
 def _true_r(setup: Setup, pose: Array) -> float:

@@ -116,13 +116,14 @@ def test_known_goals_beyond_D_get_zero_prior():
        d=st.floats(0.6, 2.9), learned=st.booleans())
 def test_goal_straight_ahead_beats_one_behind(heading, rel, s, d, learned):
     """Two known goals at the same distance, one along the joystick direction and one opposite:
-    the one ahead wins, under (7.4) and under a learned exp(-C_U) (8.6) alike."""
+    the one ahead wins, under (7.4) and under a learned exp(-C_U) (8.6) alike (both candidates:
+    the default would leave the one behind out as passed, test_a_goal_driven_past_is_dropped)."""
     state = _state(1.0, -2.0, heading)
     v_op = command_from_stick(axes_toward(rel, s), U_MIN, U_MAX)
     joy = joystick(state, stick_from_command(v_op, U_MIN, U_MAX), P.deadband)
     ahead = state[:2] + d * np.array([np.cos(joy.direction), np.sin(joy.direction)])
     behind = state[:2] - d * np.array([np.cos(joy.direction), np.sin(joy.direction)])
-    params = GoalParams(known_goals=[[*behind, 0.0], [*ahead, 0.0]], n_random=0)
+    params = GoalParams(known_goals=[[*behind, 0.0], [*ahead, 0.0]], n_random=0, drop_passed=False)
     cost = LinearCost(np.array([1.0, 2.0, 3.0, 0.5, 1.0])) if learned else None
     lik = CostLikelihood(cost) if learned else DirectionLikelihood()
     g = predict_goal(params, state, v_op, Surroundings(), None, np.random.default_rng(0), lik)
@@ -158,6 +159,24 @@ def test_repredicts_exactly_at_d_min_and_d_max():
         assert g.event == event, d
         if event == "kept":
             np.testing.assert_array_equal(g.pose, goal.pose)
+
+
+def test_a_goal_driven_past_is_dropped_and_the_printed_rule_keeps_it():
+    """A goal 1 m to the side of a chair driving forward, passed by 1 m: within [d_min, d_max),
+    so 7.2.2 as printed keeps it; the default predicts anew, and a passed known goal is not a
+    candidate. Reversing, the goal behind the axle is ahead of the motion: kept."""
+    goal = ShortTermGoal(pose=np.array([0.0, 1.0, 0.0]), posterior=np.ones(1), confidence=1.0,
+                         candidates=np.array([[0.0, 1.0, 0.0]]), index=0, known=np.ones(1, dtype=bool))
+    past = _state(1.0, 0.0, 0.0)  # 1.41 m from the goal, which is behind the axle line
+    assert needs_new_goal(P, past, goal, forward=0.5)
+    assert not needs_new_goal(GoalParams(drop_passed=False), past, goal, forward=0.5)
+    assert not needs_new_goal(P, past, goal, forward=-0.5) and not needs_new_goal(P, past, goal, forward=0.0)
+    surround = Surroundings(known_goals=goal.candidates)
+    g = predict_goal(GoalParams(n_random=0), past, [0.5, 0.0], surround, goal, np.random.default_rng(0))
+    assert g.event == "no_candidate"
+    g = predict_goal(GoalParams(n_random=0, drop_passed=False), past, [0.5, 0.0], surround, goal,
+                     np.random.default_rng(0))
+    assert g.event == "kept"
 
 
 def test_a_held_goal_loses_confidence_when_the_user_turns_away():

@@ -21,7 +21,7 @@ REPO = Path(__file__).resolve().parents[1]
 DOCS = (REPO / "docs" / "outputs.md").read_text()
 # one run of each task, cut short (the keys do not depend on the length)
 SHORT = {"assisted_corridor_drift": 3.0, "doorway_4_2_3_case1": 3.0, "navigation_weak_right": 3.0,
-         "group_walkers": 6.0}
+         "group_walkers": 6.0, "intent_hallway": 3.0}
 
 
 def invoke(*args):
@@ -140,6 +140,25 @@ def test_run_figure_axes(tmp_path, figures):
         assert user.get_color() != sent.get_color() and user.get_linestyle() != sent.get_linestyle()
     assert [ln.get_color() for ln in v.get_lines()] == [ln.get_color() for ln in omega.get_lines()]
     assert any(ln.get_label() == "goal" for ln in fig.axes[0].get_lines())
+
+
+def test_intention_figure_draws_the_predicted_goals_and_p_g(tmp_path, figures):
+    from sim.report import plot
+    from sim.runner import run_variant
+
+    run = run_variant(short_copy(tmp_path, "intent_hallway", 6.0))
+    plot(run, tmp_path)
+    (fig,) = figures
+    check_axes(fig)
+    the_map = fig.axes[0]
+    new = run.rows["goal_event"] == "predicted"
+    drawn = [ln for ln in the_map.get_lines() if ln.get_label().startswith("predicted goal")]
+    assert sum(len(ln.get_xdata()) for ln in drawn) == int(new.sum()) > 0
+    np.testing.assert_allclose(np.sort(np.concatenate([ln.get_xdata() for ln in drawn])),
+                               np.sort(run.rows["goal_x"][new]))
+    assert any(ln.get_label() == "people (faint: at the start)" for ln in the_map.get_lines())
+    p_g = next(ln for a in fig.axes[1:] for ln in a.get_lines() if ln.get_label() == "P_g, goal confidence")
+    np.testing.assert_array_equal(p_g.get_ydata(), run.rows["goal_confidence"])
 
 
 def test_group_figure_draws_people_o_space_and_meeting_point(tmp_path, figures):

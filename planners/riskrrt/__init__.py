@@ -22,6 +22,7 @@ from .prediction import (
     Prediction,
     people_from_scene,
     predict_constant_velocity,
+    predict_frozen,
     predict_social_force,
     tracked_people,
 )
@@ -62,6 +63,7 @@ __all__ = [
     "person_collision_probability",
     "personal_space_probability",
     "predict_constant_velocity",
+    "predict_frozen",
     "predict_social_force",
     "risk_at",
     "static_collision",

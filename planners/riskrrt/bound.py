@@ -12,7 +12,8 @@ d_j the distance from R to person j's predicted mean, w the social weight, 0.01 
 by which ``social_maximum`` may fall below the blended model's maximum. With P_node >= P_ps,j for
 every j, a child's probability of success is at most its parent's times prod_j (1 - that bound):
 ``success_bound``. The batch evaluation then gives the exact value, never above the bound
-(``tests/test_riskrrt_planner.py``).
+(``tests/test_riskrrt_planner.py``). With the social spaces as a cost (``risk``), they are not in
+P_node and the bound is 1.
 """
 
 from __future__ import annotations
@@ -44,7 +45,8 @@ class SuccessBound:
         """On the planner's grid k ``step`` over the prediction's horizon."""
         centre, half = footprint_box(model.footprint)
         times = step * np.arange(int(math.floor(prediction.horizon / step + 1e-9)) + 1)
-        if model.personal is None or model.social_weight == 0 or prediction.means.shape[1] == 0:
+        if (model.personal is None or model.social_weight == 0 or model.social == "cost"
+                or prediction.means.shape[1] == 0):
             rows: tuple = tuple(() for _ in times)
         else:
             at = prediction.at(times)

@@ -36,17 +36,31 @@ numpy call costs about as much for one pose as for hundreds: 1.4-2.5 ms, measure
 success slot holds an upper bound of its own: its nearest evaluated ancestor's probability of
 success (which never grows along a branch) times ``bound.SuccessBound``'s cheap bound for the steps
 since; the propagator refuses a step whose bound is below ``min_success`` or whose node would be
-an obstacle (``max_node_risk``: inside a personal space, at once), that leaves the window or passes
-the horizon. So a node found in collision or too risky has no children once its batch is
-evaluated, and no node is chosen before it is evaluated.
+an obstacle (``max_node_risk``: with the social spaces as probabilities, inside a personal space,
+at once), that leaves the window or passes the horizon. So a node found in collision or too risky
+has no children once its batch is evaluated, and no node is chosen before it is evaluated.
 
-Seed chains. Before growing, three kinds of chains from the root are evaluated in one batch and
-added, each up to its first dead node, as extra start states of the tree: the last chosen branch
-replayed (``seed_branch``, below); the stop (brake, then stand until the horizon), so that staying
-competes with its own risk; and the fan, full-speed steering toward via points ``fan`` metres to
-the left of the line to the goal at ``fan_at`` of the way, then to the goal (the tree alone finds
-the way around a person rarely within a budget of ~1000 iterations; ``Cycle.chosen`` and
-``bench/riskrrt.py`` say where the chosen branch ends).
+Social spaces: a cost by default. 5.3.3 takes them as virtual obstacles whose occupancy is a
+probability of collision (``RiskModel(social="probability")``, kept). Among real crowds
+(``bench/crowds.py``, ETH/UCY) that makes every branch through a flow of people die within a few
+node steps, the planner stops where it stands, and the people, who do not stop for it, walk into
+it (on the tuning scene, hotel: 13 of 16 contacts with the chair stopped, 7 of 15 episodes with a
+contact). The default takes the probability of success from physical collisions only and the social
+spaces as the branch's discomfort in the cost J (``risk``, ``tree``: its integral over the branch,
+``discomfort="integral"``, or its maximum, ``"max"``, weighed by ``weights.social``).
+
+Short-sighted branches: a branch alive at its end may lead only into collisions (too late to stop
+or turn). With ``lookahead``, the chosen branch must stay alive that long or end at the goal; when
+none does, the branch likeliest to survive the lookahead is chosen, not a brake where the chair
+stands (``tree.NodeTable.safest``).
+
+Seed chains. Before growing, these chains from the root are evaluated in one batch and added, each
+up to its first dead node, as extra start states of the tree: the last chosen branch replayed
+(``seed_branch``, below); the stop (brake, then stand until the horizon), so that staying competes
+with its own risk; the fan, full-speed steering toward via points ``fan`` metres to the left of the
+line to the goal at ``fan_at`` of the way, then to the goal (the tree alone finds the way around a
+person rarely within a budget of ~1000 iterations; ``Cycle.chosen`` and ``bench/riskrrt.py`` say
+where the chosen branch ends).
 
 The budget. OMPL's control RRT stops at the first state within the goal threshold: the threshold
 is negative (unreachable), so the tree grows for the whole budget (each round stops when
@@ -54,8 +68,8 @@ evaluating its nodes and reading the tree would take the rest), then is read fro
 ``ompl.base.PlannerData`` (each vertex's id copied out at once: the handles die with the data).
 A goal not reached gives the best partial branch; a goal in a wall or a social space gives the
 branch that ends at the least-cost safe node, nearest the goal: never an error. A branch that
-reaches the goal (within ``goal_tolerance``), and the root when no node is alive, end with a brake
-to rest at the rate bounds.
+reaches the goal (within ``goal_tolerance``), and the root when no node is alive (without a
+lookahead), end with a brake to rest at the rate bounds.
 
 The receding loop (Algorithm 1). Each call plans from the present state with a fresh tree: OMPL
 cannot re-root a tree from Python (``clear`` drops it; a second ``setStartState`` is ignored). With
@@ -82,7 +96,14 @@ from qpctl.robots import Limits, Unicycle
 
 from .bound import SuccessBound
 from .motion import Slot, SlotModel, steer
-from .prediction import ConstantVelocity, Prediction, predict_constant_velocity, predict_social_force, tracked_people
+from .prediction import (
+    ConstantVelocity,
+    Prediction,
+    predict_constant_velocity,
+    predict_frozen,
+    predict_social_force,
+    tracked_people,
+)
 from .risk import RiskModel, node_risk, static_collision
 from .tree import Branch, Goal, NodeTable, Weights, capped, node_collision
 from .walls import as_segments
@@ -106,6 +127,10 @@ def _wheelchair_limits() -> Limits:
     return Unicycle().limits
 
 
+def _social_cost() -> RiskModel:
+    return RiskModel(social="cost")
+
+
 @dataclass(frozen=True)
 class RiskRRTConfig:
     """Parameters (module docstring). Times in s, lengths in m, speeds in m/s.
@@ -121,9 +146,12 @@ class RiskRRTConfig:
     ``weights``: of the best-branch cost J (``tree``); ``heading_weight``, ``velocity_weight``: of
     the heading [m/rad] and of (v, omega) in the nearest-neighbour distance (position: 1);
     ``steer_gain``: omega per rad of bearing error [1/s]; ``batch``: nodes per risk evaluation;
-    ``prediction``: how people move over the horizon, ``uncertainty``: how fast their position
+    ``prediction``: how people move over the horizon (``"frozen"``: they stay as they are now, the
+    no-prediction baseline; ``prediction.predict_frozen``), ``uncertainty``: how fast their position
     uncertainty grows; ``seed_branch``, ``fan``, ``fan_at``: the seed chains (module docstring);
-    ``limits``: the velocity box and rate bounds; ``risk``: the footprint and the social spaces."""
+    ``limits``: the velocity box and rate bounds; ``risk``: the footprint and the social spaces
+    (a cost by default, module docstring); ``lookahead`` [s]: against short-sighted branches, ``discomfort``: how the
+    social cost adds up along a branch (module docstring)."""
 
     step: float = 0.3
     slots: int = 3
@@ -143,13 +171,15 @@ class RiskRRTConfig:
     cruise_share: float = 0.8
     goal_steer: float = 0.2
     batch: int = 256
-    prediction: Literal["constant_velocity", "social_force"] = "constant_velocity"
+    prediction: Literal["constant_velocity", "social_force", "frozen"] = "constant_velocity"
     uncertainty: ConstantVelocity = field(default_factory=ConstantVelocity)
     seed_branch: bool = True
     fan: tuple[float, ...] = (0.0, -1.0, 1.0, -2.0, 2.0)
     fan_at: float = 0.5
     limits: Limits = field(default_factory=_wheelchair_limits)
-    risk: RiskModel = field(default_factory=RiskModel)
+    risk: RiskModel = field(default_factory=_social_cost)
+    lookahead: float | None = 1.5
+    discomfort: Literal["max", "integral"] = "integral"
 
     def __post_init__(self) -> None:
         if not (self.step > 0 and self.slots >= 1 and self.edge_steps >= 1 and self.horizon >= self.step):
@@ -163,6 +193,8 @@ class RiskRRTConfig:
             raise ValueError("risk-rrt: weights >= 0, steer_gain > 0 and batch >= 1")
         if not (0 <= self.cruise_share < 1 and 0 < self.fan_at <= 1):
             raise ValueError("risk-rrt: cruise_share in [0, 1) and fan_at in (0, 1]")
+        if not ((self.lookahead is None or self.lookahead > 0) and self.discomfort in ("max", "integral")):
+            raise ValueError("risk-rrt: lookahead None or > 0, discomfort 'max' or 'integral'")
 
     @property
     def slot(self) -> float:
@@ -407,7 +439,7 @@ class RiskRRT:
             raise ValueError("risk-rrt: snapshot t must be finite and budget finite and >= 0")
         scene = self._scene(snapshot)
         self._bound = SuccessBound.of(c.risk, scene.prediction, c.step)
-        table = self._table = NodeTable(root, c.slots)
+        table = self._table = NodeTable(root, c.slots, c.discomfort)
         timing = {"evaluate": 0.0, "grow": 0.0, "read": 0.0}
         if math.hypot(root[0] - g.position[0], root[1] - g.position[1]) <= g.tolerance:
             return self._finish(table, 0, g, t_now, started, timing, reached=True, nodes=1, seeded=0, fanned=0,
@@ -428,7 +460,10 @@ class RiskRRT:
         ids = np.array([int(data.getVertex(i).getState()[4][0]) for i in range(data.numVertices())], dtype=np.int64)
         del data
         timing["read"] = time.perf_counter() - t_read
-        best = table.best(ids[(ids >= 0) & (ids < table.evaluated)], g, c.weights, c.min_success)
+        alive = ids[(ids >= 0) & (ids < table.evaluated)]
+        best = table.best(alive, g, c.weights, c.min_success, c.lookahead)
+        if best == 0 and c.lookahead is not None:
+            best = table.safest(g, c.weights, c.lookahead)
         end = table.end(best)
         reached = math.hypot(end[0] - g.position[0], end[1] - g.position[1]) <= g.tolerance
         return self._finish(table, best, g, t_now, started, timing, reached=reached, nodes=int(ids.size),
@@ -580,21 +615,25 @@ class RiskRRT:
             people = tracked_people(np.zeros((0, 3))) if people is None else people
             if c.prediction == "social_force":
                 prediction = predict_social_force(people, segments, c.horizon, c.step, model=c.uncertainty)
+            elif c.prediction == "frozen":
+                prediction = predict_frozen(people, c.horizon, c.step)
             else:
                 prediction = predict_constant_velocity(people, c.horizon, c.step, c.uncertainty)
         if prediction.horizon < c.horizon - 1e-9:
             raise ValueError(f"risk-rrt: the prediction must cover the horizon ({c.horizon} s)")
         return _Scene(prediction, segments)
 
-    def _risk(self, scene: _Scene, poses: Array, times: Array, slots: Array) -> Array:
+    def _risk(self, scene: _Scene, poses: Array, times: Array, slots: Array) -> tuple[Array, Array]:
         """P_node of ``tree`` for N nodes: the risk of the end poses, and the static test at the
-        earlier slot ends."""
+        earlier slot ends; and each node's discomfort D (0 unless the social spaces are a cost)."""
         c = self.config
-        at_end = node_risk(c.risk, poses, times, scene.prediction, scene.segments).collision
+        risk = node_risk(c.risk, poses, times, scene.prediction, scene.segments)
+        at_end = risk.collision
         if slots.shape[1] and scene.segments.shape[0]:
             hits = static_collision(c.risk.footprint, slots.reshape(-1, 3), scene.segments)
             at_end = node_collision(hits.reshape(slots.shape[:2]).max(axis=1), at_end)
-        return capped(at_end, c.max_node_risk)
+        discomfort = risk.discomfort if c.risk.social == "cost" else np.zeros(len(at_end))
+        return capped(at_end, c.max_node_risk), discomfort
 
 
 def _root(state: Any) -> Slot:

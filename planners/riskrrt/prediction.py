@@ -23,6 +23,10 @@ people away from walls and from each other ([HM95]); their covariances grow by t
 the uncertainty of a person whose intent (the desired velocity) is the measured velocity.
 Groups move with their members: an O-space centre is displaced by the mean displacement of its
 members.
+
+No prediction (``predict_frozen``, the baseline that plans on the present instant): everyone stays
+where they are now, with their present position covariance Sigma_p, their measured velocity and
+heading (so that each personal space keeps the shape it has now) and their groups' O-spaces.
 """
 
 from __future__ import annotations
@@ -246,6 +250,18 @@ def predict_constant_velocity(people: People, horizon: float, dt: float,
     means = people.positions + times[:, None, None] * people.velocities
     velocities = np.broadcast_to(people.velocities, means.shape).copy()
     return _prediction(people, times, means, velocities, model or ConstantVelocity())
+
+
+def predict_frozen(people: People, horizon: float, dt: float) -> Prediction:
+    """The present instant held over ``time_grid(horizon, dt)`` (module docstring)."""
+    times = time_grid(horizon, dt)
+    means = np.broadcast_to(people.positions, (times.size,) + people.positions.shape).copy()
+    velocities = np.broadcast_to(people.velocities, means.shape).copy()
+    covariances = np.broadcast_to(people.position_cov, (times.size,) + people.position_cov.shape).copy()
+    return Prediction(times=times, means=means, covariances=covariances, velocities=velocities,
+                      headings=np.broadcast_to(people.headings, means.shape[:2]).copy(),
+                      group_centres=group_centres(people, means), radii=people.radii,
+                      member_of=people.member_of, groups=people.groups)
 
 
 def predict_social_force(people: People, segments: ArrayLike, horizon: float, dt: float,

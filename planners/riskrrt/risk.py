@@ -31,11 +31,22 @@ For the footprint at poses ``[x, y, theta]`` (N, 3) at times t (N,), against a `
   (``walls.footprint_hits``, exact), else 0. ``bench/riskrrt_static.py`` chose it over python-fcl.
 
 A node's probability of collision combines them as independent events,
-P_node = 1 - (1 - P_static) prod_j (1 - P_j) prod_j (1 - P_ps,j) prod_g (1 - P_is,g), and a branch's
-probability of success is the product of (1 - P_node) along it (Fulgenzi, Spalanzani, Laugier and
+P_node = 1 - (1 - P_static) prod_j (1 - P_j) prod_j (1 - P_ps,j) prod_g (1 - P_is,g) (``social =
+"probability"``, 5.3.3 as printed), and a branch's probability of success is the product of
+(1 - P_node) along it (Fulgenzi, Spalanzani, Laugier and
 Tay 2010, [FSLT10]; Rios-Martinez et al. 2011, [RMSL11]), which in floating point never grows: each
 factor lies in [0, 1] and rounding is monotone. The reference implementation instead propagates
 the maximum occupancy from the parent (peers.md).
+
+Social spaces as a cost (``social = "cost"``). Taken as probabilities of independent collisions
+node after node, the social spaces drive every branch through a crowd to S = 0 within a few node
+steps (a walker's personal space reaches 3.3 m ahead at 1.3 m/s, so a flow of people is one wall of
+them): the planner then finds no branch alive, stops in the flow, and is walked into (ETH/UCY
+crowds, ``bench/crowds.py``). So the printed form is kept as an option, and with ``"cost"`` the
+probability of collision is the physical one, P_node = 1 - (1 - P_static) prod_j (1 - P_j), while
+the social spaces give a node's discomfort D = 1 - prod_j (1 - P_ps,j) prod_g (1 - P_is,g) in [0, 1],
+which the tree carries as a maximum along the branch (as the reference implementation propagates
+its occupancy) and weighs in the best branch's cost (``tree``).
 
 A person whose grown polygon lies more than ``_FAR_SIGMAS`` standard deviations away (mass below
 1e-18) is skipped: P_j = 0.
@@ -44,6 +55,7 @@ A person whose grown polygon lies more than ``_FAR_SIGMAS`` standard deviations 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -65,18 +77,22 @@ _FAR_SIGMAS = 9.0  # 1 - Phi(9) < 1e-18: a person this many sigmas beyond the po
 @dataclass(frozen=True)
 class RiskModel:
     """What a node's risk is computed with (module docstring): the ``footprint``, the social-space
-    models (None: not a virtual obstacle), ``social_weight`` w in [0, 1] and ``arc_segments`` k of
-    the grown footprint."""
+    models (None: not a virtual obstacle), ``social_weight`` w in [0, 1], ``arc_segments`` k of
+    the grown footprint, and whether the social spaces count as probabilities of collision or as
+    a ``social`` cost (module docstring)."""
 
     footprint: Footprint = field(default_factory=Footprint)
     personal: PersonalSpace | None = field(default_factory=PersonalSpace)
     interaction: InteractionSpace | None = field(default_factory=InteractionSpace)
     social_weight: float = 1.0
     arc_segments: int = 2
+    social: Literal["probability", "cost"] = "probability"
 
     def __post_init__(self) -> None:
         if not 0 <= self.social_weight <= 1:
             raise ValueError("risk model: social_weight must lie in [0, 1]")
+        if self.social not in ("probability", "cost"):
+            raise ValueError("risk model: social must be 'probability' or 'cost'")
         if self.arc_segments < 1:
             raise ValueError("risk model: arc_segments >= 1")
 
@@ -84,13 +100,15 @@ class RiskModel:
 @dataclass(frozen=True)
 class NodeRisk:
     """Per-node risks of N poses: ``static`` (N,), ``people`` (N, P), ``personal`` (N, P),
-    ``interaction`` (N, G), and ``collision`` (N,), their combination P_node."""
+    ``interaction`` (N, G), ``collision`` (N,), their combination P_node, and ``discomfort`` (N,),
+    the social spaces' D (module docstring; in P_node too unless the model's social is a cost)."""
 
     static: Array
     people: Array
     personal: Array
     interaction: Array
     collision: Array
+    discomfort: Array
 
     @property
     def success(self) -> Array:
@@ -192,8 +210,10 @@ def risk_at(model: RiskModel, poses: ArrayLike, people: PredictedAt, segments: A
         radii = np.array([model.interaction.radius(f) for f in people.groups], dtype=float)
         interaction = interaction_space_probability(fp, q, people.group_centres, radii, model.interaction,
                                                     model.social_weight)
+    collision = (combined_collision(static, bodies) if model.social == "cost" else
+                 combined_collision(static, bodies, personal, interaction))
     return NodeRisk(static=static, people=bodies, personal=personal, interaction=interaction,
-                    collision=combined_collision(static, bodies, personal, interaction))
+                    collision=collision, discomfort=combined_collision(np.zeros(n), personal, interaction))
 
 
 def node_risk(model: RiskModel, poses: ArrayLike, times: ArrayLike, prediction: Prediction,

@@ -21,10 +21,15 @@ so it never grows along a branch; the root's is 1 (where the robot is, it is).
 
 The best branch ends at the node of least
 
-    J = d / d_ref + w_risk (1 - S) + w_rot |theta - theta_goal| / pi,                       (J)
+    J = d / d_ref + w_risk (1 - S) + w_soc D + w_rot |theta - theta_goal| / pi,              (J)
 
 d the node's distance to the goal, d_ref = max(the root's distance, the goal tolerance), S its
-probability of success, the rotation term only for a goal with a heading. It is the reference
+probability of success, D the discomfort of its branch (the social spaces as a cost, ``risk``; 0
+when they count as probabilities): the largest node discomfort along it (``"max"``, as the
+reference implementation propagates its occupancy) or its integral over the branch's time,
+sum_k D_k (t_k - t_{k-1}) in seconds (``"integral"``: how long the branch keeps someone
+uncomfortable, the measure of time in people's zones), the rotation term only for a goal with a
+heading. It is the reference
 implementation's node weight 1 / (social_weight risk + normalised distance + rotation term) inverted
 (``../shared/notes/peers.md``), with the papers' 1 - S ([FSLT10], [RMSL11]) in place of its maximum
 occupancy. The defaults (``Weights``): w_rot = 0.5, the reference implementation's rotation weight,
@@ -34,6 +39,14 @@ falls much faster, and at 0.1 a branch crossing a personal space would beat a sa
 halfway). Only nodes with S >= ``min_success`` compete; staying is one of them, as the branch that
 brakes and stands until the horizon (the planner seeds it), so that staying is judged by its own
 risk. With no node alive, the root is chosen (the plan is then a brake).
+
+With a ``lookahead`` (the planner's, some seconds), a branch must also stay alive that long (or end
+at the goal): a short branch alive at its end may lead only into nodes in collision (the chair
+cannot stop or turn in time), and the cost of its end says nothing of that. With none such, the
+branch likeliest to survive the next seconds is chosen (``safest``): among the nodes at least the
+lookahead on (the latest, if none is), those whose branch meets its first obstacle node latest
+(capped at the lookahead), then of the highest S, then of the least J. Braking where one stands is
+the worst answer to someone walking into the chair: the people do not always stop for it.
 """
 
 from __future__ import annotations
@@ -50,8 +63,8 @@ from .risk import child_success, combined_collision
 
 Array = NDArray[np.float64]
 
-# (end poses (N, 3), times (N,), earlier slot ends (N, S - 1, 3)) -> P_node (N,)
-RiskOfNodes = Callable[[Array, Array, Array], Array]
+# (end poses (N, 3), times (N,), earlier slot ends (N, S - 1, 3)) -> P_node (N,), discomfort D (N,)
+RiskOfNodes = Callable[[Array, Array, Array], tuple[Array, Array]]
 
 
 @dataclass(frozen=True)
@@ -72,10 +85,12 @@ class Goal:
 
 @dataclass(frozen=True)
 class Weights:
-    """The weights of (J): ``risk`` w_risk on 1 - S, ``rotation`` w_rot on the heading error."""
+    """The weights of (J): ``risk`` w_risk on 1 - S, ``social`` w_soc on D, ``rotation`` w_rot on
+    the heading error."""
 
     risk: float = 1.0
     rotation: float = 0.5
+    social: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -100,12 +115,17 @@ class Branch:
 class NodeTable:
     """Nodes of one planning cycle (module docstring). Ids are indices; 0 is the root."""
 
-    def __init__(self, root: Slot, slots: int) -> None:
+    def __init__(self, root: Slot, slots: int, accumulate: str = "max") -> None:
+        if accumulate not in ("max", "integral"):
+            raise ValueError("node table: accumulate must be 'max' or 'integral'")
+        self.accumulate = accumulate
         self.parent: list[int] = [-1]
         self.command: list[tuple[float, float]] = [(root[3], root[4])]
         self.time: list[float] = [0.0]
         self.ends: list[list[Slot]] = [[root] * slots]
         self.success = np.ones(64)
+        self.discomfort = np.zeros(64)
+        self.doom = np.full(64, math.inf)  # the time of the first obstacle node on the branch
         self.evaluated = 1
 
     def __len__(self) -> int:
@@ -131,16 +151,27 @@ class NodeTable:
         if b == a:
             return 0
         ends = np.asarray(self.ends[a:b], dtype=float)  # (n, S, 5)
-        p_node = risk(ends[:, -1, :3], np.asarray(self.time[a:b]), ends[:, :-1, :3])
+        times = np.asarray(self.time[a:b])
+        p_node, discomfort = risk(ends[:, -1, :3], times, ends[:, :-1, :3])
         if self.success.size < b:
-            self.success = np.concatenate([self.success, np.empty(max(b, 2 * self.success.size) - self.success.size)])
+            grow = max(b, 2 * self.success.size) - self.success.size
+            self.success = np.concatenate([self.success, np.empty(grow)])
+            self.discomfort = np.concatenate([self.discomfort, np.empty(grow)])
+            self.doom = np.concatenate([self.doom, np.empty(grow)])
         parent = np.asarray(self.parent[a:b])
         known = np.zeros(b, dtype=bool)
         known[:a] = True
         pending = np.ones(b - a, dtype=bool)
         while pending.any():  # a parent is older than its child: one pass per depth inside the batch
             rows = np.flatnonzero(pending & known[parent])
-            self.success[a + rows] = child_success(self.success[parent[rows]], p_node[rows])
+            up = parent[rows]
+            self.success[a + rows] = child_success(self.success[up], p_node[rows])
+            if self.accumulate == "max":
+                self.discomfort[a + rows] = np.maximum(self.discomfort[up], discomfort[rows])
+            else:
+                spent = times[rows] - np.asarray(self.time)[up]
+                self.discomfort[a + rows] = self.discomfort[up] + discomfort[rows] * spent
+            self.doom[a + rows] = np.where(p_node[rows] >= 1.0, np.minimum(self.doom[up], times[rows]), self.doom[up])
             known[a + rows] = True
             pending[rows] = False
         self.evaluated = b
@@ -152,19 +183,46 @@ class NodeTable:
         d = np.hypot(ends[:, 0] - goal.position[0], ends[:, 1] - goal.position[1])
         root = self.end(0)
         d_ref = max(math.hypot(root[0] - goal.position[0], root[1] - goal.position[1]), goal.tolerance)
-        j = d / d_ref + weights.risk * (1.0 - self.success[nodes])
+        j = d / d_ref + weights.risk * (1.0 - self.success[nodes]) + weights.social * self.discomfort[nodes]
         if goal.heading is not None:
             error = np.abs(np.remainder(ends[:, 2] - goal.heading + np.pi, 2 * np.pi) - np.pi)
             j = j + weights.rotation * error / np.pi
         return j
 
-    def best(self, nodes: NDArray[np.int64], goal: Goal, weights: Weights, min_success: float) -> int:
-        """The node of least (J) among ``nodes`` with S >= ``min_success``; the root when none is."""
-        nodes = np.asarray(nodes, dtype=np.int64)
-        alive = nodes[(nodes > 0) & (self.success[nodes] >= min_success)]
+    def best(self, nodes: NDArray[np.int64], goal: Goal, weights: Weights, min_success: float,
+             lookahead: float | None = None) -> int:
+        """The node of least (J) among ``nodes`` with S >= ``min_success`` and, with a
+        ``lookahead``, at least that many seconds on or at the goal (module docstring); the root
+        when none is."""
+        alive = self._eligible(np.asarray(nodes, dtype=np.int64), goal, min_success, lookahead)
         if alive.size == 0:
             return 0
         return int(alive[int(np.argmin(self.costs(alive, goal, weights)))])
+
+    def _eligible(self, nodes: NDArray[np.int64], goal: Goal, min_success: float,
+                  lookahead: float | None) -> NDArray[np.int64]:
+        alive = nodes[(nodes > 0) & (self.success[nodes] >= min_success)]
+        if lookahead is not None and alive.size:
+            ends = np.array([self.end(int(i))[:2] for i in alive]).reshape(-1, 2)
+            at_goal = np.hypot(*(ends - goal.position).T) <= goal.tolerance
+            alive = alive[(np.asarray(self.time)[alive] >= lookahead - 1e-9) | at_goal]
+        return alive
+
+    def safest(self, goal: Goal, weights: Weights, lookahead: float) -> int:
+        """With no node alive (module docstring): among the evaluated nodes at least ``lookahead``
+        seconds on (the latest ones, if none is), those whose first obstacle node comes latest
+        (capped at the lookahead), then of the highest success, then of the least (J); the root
+        when no node is evaluated."""
+        n = self.evaluated
+        if n <= 1:
+            return 0
+        times = np.asarray(self.time[1:n])
+        nodes = np.flatnonzero(times >= min(lookahead, float(times.max())) - 1e-9) + 1
+        survive = np.minimum(self.doom[nodes], lookahead)
+        nodes = nodes[survive >= survive.max()]
+        s = self.success[nodes]
+        nodes = nodes[s >= s.max()]
+        return int(nodes[int(np.argmin(self.costs(nodes, goal, weights)))])
 
     def chain(self, node: int) -> list[int]:
         """The ids from the root to ``node``."""

@@ -1,5 +1,6 @@
 """The navigation modes (chapter 7): a reference v_r from a planner or any other source, shared
-by (7.7) with A from the distance to danger (7.8)-(7.9) times P_g (7.2.3).
+by (7.7) with A from the distance to danger (7.8)-(7.9) times P_g (7.2.3), and the
+policy-blending baseline (:mod:`qpctl.sharing.policy`), all or nothing by the goal's posterior.
 
 The reference comes from the observation (:class:`~qpctl.references.FromObservation`) unless
 the controller is given a source of its own. Without a trusted reference (none given, or
@@ -16,6 +17,7 @@ from ..robots.footprint import Footprint
 from ..mpc import Surroundings, corridor_frame, with_people
 from ..sharing import guideline
 from ..sharing.linear import danger_assistance, linear_blend, qp_linear
+from ..sharing.policy import policy_assistance
 from ..sharing.receding import Receding
 from ..sharing.result import Shared
 from ..checks import finite
@@ -108,6 +110,23 @@ class Guideline(_Navigation):
         return self.share(tick, tick.v_op, self.zero, {})
 
 
+class PolicyBlend(_Navigation):
+    """``policy_blend``: the shared-autonomy baseline, A = I when the reference's goal leads the
+    posterior's runner-up by more than the margin, else A = 0 (:mod:`qpctl.sharing.policy`),
+    whatever the distance to danger and P_g. A reference that carries no posterior margin gives
+    no assistance and the fault ``no_goal_posterior:<source>``."""
+
+    def __call__(self, tick) -> Shared:
+        ref = tick.reference
+        if ref is None:
+            return self.alone(tick)
+        if ref.margin is None:
+            tick.faults.append(f"no_goal_posterior:{ref.source}")
+            return self.alone(tick)
+        A = policy_assistance(ref.margin, self.robot.m)
+        return Shared(linear_blend(tick.v_op, np.asarray(ref.v_r, dtype=float), A), A, None, (), self.diagnostics(A))
+
+
 class RecedingNavigation(_Navigation):
     """``qp_mpc``: (7.7)'s target over a horizon that keeps the walls (from the features, when
     seen) and people out of their intimate zone."""
@@ -138,4 +157,6 @@ MODES = (
     Mode(TASK, "qp", _REF, ("walls (features)", "people"), "chapter 8 order", Guideline, True, ANY_ROBOT),
     Mode(TASK, "qp_linear", _REF, (), "qp_linear (7.7)", QPLinear, True, ANY_ROBOT),
     Mode(TASK, "qp_mpc", _REF, ("walls (features)", "people"), "receding horizon (7.7)", RecedingNavigation, True),
+    Mode(TASK, "policy_blend", "a reference with its goal's posterior margin", (),
+         "policy blending (all or nothing)", PolicyBlend, True, ANY_ROBOT),
 )

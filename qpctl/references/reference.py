@@ -18,13 +18,16 @@ class Reference:
     ``t``: when it was computed [s, the controller's clock]; ``max_age``: how long it may be
     used after that [s] (a planner at 10 Hz under a 20 Hz loop states at least 0.1 s);
     ``confidence``: P_g of 7.2.3, how much the source trusts the goal v_r leads to;
-    ``source``: a name for the faults and the log."""
+    ``source``: a name for the faults and the log; ``margin``: for a source that chose the goal
+    from a posterior, that goal's probability minus the best other one's (what policy blending
+    thresholds, :mod:`qpctl.sharing.policy`), None otherwise."""
 
     v_r: Array
     t: float
     confidence: float = 1.0
     source: str = "reference"
     max_age: float = math.inf
+    margin: float | None = None
 
     def weigh(self, assistance):
         """The assistance the controller gives this reference: P_g times the task's own."""
@@ -40,13 +43,14 @@ def weigh(confidence: float, assistance):
 def trusted(ref: Reference | None, t: float, m: int | None = None) -> str | None:
     """None when ``ref`` may be used at time ``t``; otherwise the fault that says why not:
     ``stale_reference:<source>`` when older than its max_age (or stamped in the future),
-    ``non_finite_reference:<source>`` when v_r, its stamp or P_g is not a finite number,
+    ``non_finite_reference:<source>`` when v_r, its stamp, P_g or its margin is not a finite number,
     ``bad_reference_shape:<source>`` when v_r is not one value per command component (m)."""
     if ref is None:
         return None
     try:
         v = np.asarray(ref.v_r, dtype=float)
-        finite = bool(np.isfinite(v).all()) and math.isfinite(ref.t) and math.isfinite(ref.confidence)
+        finite = (bool(np.isfinite(v).all()) and math.isfinite(ref.t) and math.isfinite(ref.confidence)
+                  and (ref.margin is None or math.isfinite(ref.margin)))
     except (TypeError, ValueError):
         finite = False
     if not finite:

@@ -69,6 +69,7 @@ class TimedPlan:
     confidence: float = 1.0  # P_g of the goal the plan leads to
     source: str = "planner"
     poses: Array | None = None  # (n + 1, 3), optional, for display and for trackers of poses
+    margin: float | None = None  # the goal's posterior lead over the runner-up (Reference.margin)
 
     def sample(self, t: float) -> Reference | None:
         """The command due at ``t`` as a Reference stamped with its own slot's start, valid for
@@ -80,7 +81,7 @@ class TimedPlan:
         # (a tick on a slot's boundary, 2.1 // 0.1 = 20.0, belongs to the slot it starts)
         k = min(int(math.floor((t - self.t0) / self.dt + SLOT_EPS)), n - 1)
         return Reference(np.asarray(self.commands[k], dtype=float), self.t0 + k * self.dt, self.confidence,
-                         self.source, self.dt)
+                         self.source, self.dt, self.margin)
 
 
 @dataclass

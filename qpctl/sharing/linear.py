@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 
 from ..activation import danger_activation, translational_assistance
 from ..hqp import DEFAULT_SOLVER, HQPResult, solve_hqp
+from ..references.reference import weigh
 from ..task import Task, track
 
 Array = NDArray[np.float64]
@@ -35,7 +36,7 @@ def danger_assistance(d: float, d_min: float, d_max: float, uniform: bool = Fals
     """
     a_w = float(danger_activation(d, d_min, d_max))
     a_v = a_w if uniform else float(translational_assistance(a_w))
-    return min(max(float(confidence), 0.0), 1.0) * np.where(translational, a_v, a_w)
+    return weigh(confidence, np.where(translational, a_v, a_w))
 
 
 def linear_blend(v_op: Array, v_r: Array, A: Array) -> Array:

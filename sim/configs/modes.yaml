@@ -133,6 +133,11 @@ navigation:
     sharing: receding horizon (7.7)
     robots:
     - unicycle
+  policy_blend:
+    reference: a reference with its goal's posterior margin
+    terms: []
+    sharing: policy blending (all or nothing)
+    robots: any
 group_joining:
   autonomous:
     reference: group law (orbit or 6.13)
