@@ -9,6 +9,7 @@ distance to each wall and a rate that is linear in u, the rows of a distance con
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,13 +51,21 @@ def wall_clearance_at(y: float, th: float, footprint: Footprint, width: float,
                       planar: Array = UNICYCLE_PLANAR) -> WallClearance:
     """The same for the robot at lateral offset y and heading th from the centre line."""
     c = footprint.corners()
-    s, co = np.sin(th), np.cos(th)
-    y_c = y + c[:, 0] * s + c[:, 1] * co
+    cx, cy = c[:, 0], c[:, 1]
+    th = float(th)  # (math on a float: numpy's ufuncs on a scalar cost a microsecond each, every tick)
+    s, co = math.sin(th), math.cos(th)
+    y_c = float(y) + cx * s + cy * co
     # a corner moves by (vx - omega cy, vy + omega cx) in F_r; its lateral part in the corridor:
     # y_corner_dot = vx sin(theta) + vy cos(theta) + omega (cx cos(theta) - cy sin(theta))
-    rate = np.column_stack([np.full(len(c), s), np.full(len(c), co), c[:, 0] * co - c[:, 1] * s]) @ planar
-    d = np.concatenate([width / 2 - y_c, width / 2 + y_c])
-    return WallClearance(d, np.vstack([-rate, rate]))
+    n = len(c)
+    rate = np.empty((n, 3))
+    rate[:, 0], rate[:, 1], rate[:, 2] = s, co, cx * co - cy * s
+    rate = rate @ planar
+    d = np.empty(2 * n)
+    d[:n], d[n:] = width / 2 - y_c, width / 2 + y_c
+    grad = np.empty((2 * n, rate.shape[1]))
+    grad[:n], grad[n:] = -rate, rate
+    return WallClearance(d, grad)
 
 
 @dataclass(frozen=True)

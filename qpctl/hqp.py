@@ -42,12 +42,14 @@ cascade keeps the higher command and says so in ``status``.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import time
 import warnings
 from contextlib import contextmanager, nullcontext, redirect_stdout
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Sequence
 
 import numpy as np
@@ -171,6 +173,24 @@ class _Stack:
         return cls(np.vstack([t.A for t in tasks]), np.concatenate([t.lower for t in tasks]),
                    np.concatenate([t.upper for t in tasks]), np.concatenate([t.weights for t in tasks]),
                    np.array(starts), tuple(names))
+
+    @cached_property
+    def square_norms(self) -> Array:
+        """Each row's |a|^2 (the unit rows, their weights and the guarantee's scale read it)."""
+        return np.einsum("ij,ij->i", self.A, self.A)
+
+    def unit_rows(self, s: int, e: int) -> tuple[Array, Array, Array, Array]:
+        """Rows s to e at unit norm (bounds scaled alike), and which rows are not zero."""
+        norm = np.sqrt(self.square_norms[s:e])
+        live = norm > ZERO_ROW
+        norm = np.where(live, norm, 1.0)
+        return (np.where(live[:, None], self.A[s:e] / norm[:, None], 0.0), self.lower[s:e] / norm,
+                self.upper[s:e] / norm, live)
+
+    def unit_weights(self, s: int, e: int, live: Array) -> Array:
+        """The weights of rows s to e for those rows at unit norm, the largest 1 (the cascade)."""
+        rho = self.rho[s:e] * np.where(live, self.square_norms[s:e], 1.0)
+        return rho / rho.max()
 
     def level(self, p: int) -> tuple[Array, Array, Array, Array]:
         s, e = self.bounds(p)
@@ -502,14 +522,6 @@ def _polish_rows(R, c, G, h, x) -> Array:
     return x
 
 
-def _unit_rows(A, l_, h_):
-    """The rows at unit norm (bounds scaled alike), and which rows are not zero."""
-    norm = np.sqrt(np.einsum("ij,ij->i", A, A))
-    live = norm > ZERO_ROW
-    norm = np.where(live, norm, 1.0)
-    return np.where(live[:, None], A / norm[:, None], 0.0), l_ / norm, h_ / norm, live
-
-
 def _hold(held: _Held, A, l_, h_) -> None:
     """Hold a level at its optimum (rows at unit norm): its equality rows exactly, by
     elimination, and so its interval rows left outside their interval by more than
@@ -564,7 +576,7 @@ def solve_hqp(
     zero-slack point is as good as another to the levels below, which are solved under the
     same holds).
     """
-    if not (np.isfinite(regularisation) and regularisation > 0):
+    if not (math.isfinite(regularisation) and regularisation > 0):
         raise ValueError(f"regularisation must be positive and finite, got {regularisation!r}")
     spec = SOLVER_SPECS.get(solver)
     if spec is None:
@@ -597,7 +609,7 @@ def solve_hqp(
         num, den = diagonal  # exact: a column no row touches takes 0, the least command
         u_sep = np.minimum(np.maximum(np.divide(num, den, out=np.zeros_like(num), where=den > 0), lo), hi)
         w = stack.slack(u_sep)
-        if not w[:stack.bounds(last)[0]].any() and not (C0 @ u_sep > d0).any():
+        if not w[:stack.bounds(last)[0]].any() and not (C0.shape[0] and (C0 @ u_sep > d0).any()):
             # each higher level is at its best (zero residual) and the last at its optimum over
             # a larger set (the usual tick: nothing is near its limit)
             return HQPResult(u_sep, stack.results(w), "optimal", spent, solved_by=("held",) * last + ("shortcut",))
@@ -618,30 +630,28 @@ def _cascade(stack, has_eq, lo, hi, C0, d0, u, solver, fallback, regularisation,
     refusals: list[str] = []
     w_u = stack.slack(u)  # every row's slack at the current command
     status, truncated = "optimal", None
-    # what a move of u by one unit does to each level's residual: the holds' tolerances are
-    # in u, so the guarantee's absolute part is too
-    scale = np.sqrt(np.add.reduceat(stack.rho * np.einsum("ij,ij->i", stack.A, stack.A), stack.starts))
-    # plus what rows of norm below ZERO_ROW (held as zero rows, holding nothing) may move
-    scale = PRIORITY_ABS * scale + ZERO_ROW * np.sqrt(np.add.reduceat(stack.rho, stack.starts)) * max(
-        1.0, float(np.max(np.abs(np.concatenate([lo, hi])))))
-    for p in range(last + 1):
+    scale = None  # the guarantee's absolute part per level, once a solved level needs it
+    first = _held_prefix(stack, has_eq, w_u, held, trace)
+    primal += [_NO_PRIMAL] * first
+    solved_by += ["held"] * first
+    for p in range(first, last + 1):
         s, e = stack.bounds(p)
         # rows at unit norm, weights scaled so that the largest is 1: the level's curvature is
         # then at most 1 whatever the rows' scale, which the regularisation and the solvers'
         # tolerances are measured against
-        A, l_, h_, live = _unit_rows(stack.A[s:e], stack.lower[s:e], stack.upper[s:e])
-        rho = stack.rho[s:e] * np.where(live, np.einsum("ij,ij->i", stack.A[s:e], stack.A[s:e]), 1.0)
-        rho = rho / rho.max()
+        A, l_, h_, live = stack.unit_rows(s, e)
         if held.free == 0:
             solved_by += ["fixed"] * (last + 1 - p)
             break
         if p < last and not has_eq[p] and not w_u[s:e].any():
             if trace is not None:  # what a plain cascade would solve here, for the benchmarks' floor
-                trace.append(_level_problem(A, l_, h_, rho, held, lo, hi, regularisation)[:4] + (False,))
+                trace.append(_level_problem(A, l_, h_, stack.unit_weights(s, e, live), held, lo, hi,
+                                            regularisation)[:4] + (False,))
             _hold(held, A, l_, h_)
             primal.append(_NO_PRIMAL)
             solved_by.append("held")
             continue
+        rho = stack.unit_weights(s, e, live)
         P, q, G, h, unregularised, rows, held_rows = _level_problem(A, l_, h_, rho, held, lo, hi, regularisation,
                                                    diagonal if p == last and held.N is None else None)
         if trace is not None:
@@ -670,8 +680,9 @@ def _cascade(stack, has_eq, lo, hi, C0, d0, u, solver, fallback, regularisation,
         cand = held.u + step(x)
         cand = np.minimum(np.maximum(cand, lo), hi)
         w = stack.slack(cand)
-        raised = stack.residuals(w)[:p] > best[:p] * (1.0 + PRIORITY_REL) + scale[:p]
-        if p and raised.any():
+        if p and scale is None:
+            scale = _guarantee_scale(stack, lo, hi)
+        if p and (raised := stack.residuals(w)[:p] > best[:p] * (1.0 + PRIORITY_REL) + scale[:p]).any():
             status = (f"truncated: level {p + 1}: {by}'s solution raises level {int(np.argmax(raised)) + 1}'s "
                       "residual beyond the guarantee")
             truncated = p + 1
@@ -686,6 +697,33 @@ def _cascade(stack, has_eq, lo, hi, C0, d0, u, solver, fallback, regularisation,
     solved_by += [""] * (last + 1 - len(solved_by))
     return HQPResult(u, stack.results(w_u), status, spent, tuple(primal), truncated_at=truncated,
                      solved_by=tuple(solved_by), fallbacks=tuple(refusals))
+
+
+def _held_prefix(stack: _Stack, has_eq: Array, w_u: Array, held: _Held, trace: list | None) -> int:
+    """Hold at once the levels above the last that the starting command already meets with no
+    equality rows (the cascade's second shortcut would hold each as it is, with no solve), up
+    to the first that is not; returns how many. The command does not move while they are held,
+    so holding their rows together is holding them one by one. None with a ``trace`` (its
+    per-level problems are recorded one by one) or with no freedom left."""
+    last = len(stack.starts) - 1
+    p = 0
+    while p < last and not has_eq[p] and not w_u[slice(*stack.bounds(p))].any():
+        p += 1
+    if p == 0 or trace is not None or held.free == 0:
+        return 0
+    e = stack.bounds(p)[0]
+    A, l_, h_, live = stack.unit_rows(0, e)
+    held.add_inequalities(A[live], l_[live], h_[live])  # (met: none lies outside its interval)
+    return p
+
+
+def _guarantee_scale(stack: _Stack, lo: Array, hi: Array) -> Array:
+    """What a move of u by one unit does to each level's residual (the holds' tolerances are in
+    u, so the guarantee's absolute part is too), plus what rows of norm below ZERO_ROW (held
+    as zero rows, holding nothing) may move."""
+    scale = np.sqrt(np.add.reduceat(stack.rho * stack.square_norms, stack.starts))
+    reach = max(1.0, float(np.abs(lo).max(initial=0.0)), float(np.abs(hi).max(initial=0.0)))
+    return PRIORITY_ABS * scale + ZERO_ROW * np.sqrt(np.add.reduceat(stack.rho, stack.starts)) * reach
 
 
 def _warm_start(warm: Sequence[Array], p: int, held: _Held, size: int) -> Array | None:

@@ -41,16 +41,17 @@ class Task:
         k = A.shape[0]
         lo = _row_vector(self.lower, k)
         hi = _row_vector(self.upper, k)
-        w = np.ones(k) if self.weights is None else _row_vector(self.weights, k)
+        given = self.weights is not None
+        w = _row_vector(self.weights, k) if given else np.ones(k)
         # as few passes as possible: tasks are built every control tick, and these checks
         # cost more than the solve of a small level when written one test per property
-        if not math.isfinite(A.sum() + w.sum()):
+        if not math.isfinite(A.sum() + w.sum() if given else A.sum()):
             raise ValueError(f"task {self.name}: A and the weights must be finite")
         if not (lo <= hi).all():
             raise ValueError(f"task {self.name}: need lower <= upper, no NaN")
         if not (math.isfinite(lo.sum()) or math.isfinite(hi.sum()) or (np.isfinite(lo) | np.isfinite(hi)).all()):
             raise ValueError(f"task {self.name}: a row needs at least one finite bound")
-        if k and not w.min() > 0:
+        if given and k and not w.min() > 0:
             raise ValueError(f"task {self.name}: weights must be positive and finite")
         object.__setattr__(self, "A", A)
         object.__setattr__(self, "lower", lo)

@@ -121,18 +121,7 @@ EQUIVALENT: dict[str, dict[str, str]] = {
         ),
     },
     "qpctl/hqp.py": {
-        "qpctl.hqp.x__cascade__mutmut_23": (
-            "best = zeros(last + 2): best is read as best[:p], p <= last, and written at p < last; "
-            "the extra element is never read"
-        ),
-        "qpctl.hqp.x__cascade__mutmut_302": (
-            "p < last -> p <= last before best[p] = ... and _hold: after the last level neither "
-            "best[last] nor held is read again (dead writes)"
-        ),
-        "qpctl.hqp.x__cascade__mutmut_46": '"ij,ij->i" -> "IJ,IJ->I": einsum labels are any letters, the same row-wise dot product',
-        "qpctl.hqp.x__cascade__mutmut_93": '"ij,ij->i" -> "IJ,IJ->I": einsum labels are any letters, the same row-wise dot product',
         "qpctl.hqp.x__level_problem__mutmut_109": '"ij,ij->i" -> "IJ,IJ->I": einsum labels are any letters, the same row-wise dot product',
-        "qpctl.hqp.x__unit_rows__mutmut_10": '"ij,ij->i" -> "IJ,IJ->I": einsum labels are any letters, the same row-wise dot product',
         "qpctl.hqp.x__level_problem__mutmut_33": (
             "k = 0 if diagonal ... -> always count_nonzero(l != h): a diagonal is passed only for a "
             "level _separable accepted, all of whose rows have l == h, so the count is 0 anyway"

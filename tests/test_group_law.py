@@ -26,9 +26,9 @@ from qpctl.laws import (
     group_activations,
     group_joining_stack,
     group_orbit,
-    group_qp_levels,
 )
 from qpctl.robots import Unicycle
+from qpctl.terms.group import group_levels, intimate_rows, o_space_rows
 from sim.humans import footprint_distance, join_clearance, starts_around
 
 LASER = Mount(l=0.8, w=0.0, h=0.35, theta=0.0, fov=np.deg2rad(240.0))
@@ -213,6 +213,12 @@ def test_circular_groups(n):
     start = starts_around(f, mp, np.random.default_rng(100 + n), 1)[0]
     pose, feat, mp, clear, kept = drive(start, orbit(), members=members)
     assert joined(pose, feat, mp) and clear > 0 and kept
+
+
+def group_qp_levels(u_r, people, people_velocity, o_space):
+    """The qp mode's stack from its terms (qpctl.modes.group, without the laser's walls)."""
+    params = GroupJoiningParams().social
+    return group_levels(u_r, [intimate_rows(people, people_velocity, params), o_space_rows(o_space, None, params)])
 
 
 def test_qp_returns_the_law_when_nothing_binds():

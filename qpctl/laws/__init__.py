@@ -32,9 +32,7 @@ from .group import (
     group_activations,
     group_joining_stack,
     group_orbit,
-    group_qp_levels,
     reactive_speed_scale,
-    social_constraint,
 )
 
 __all__ = ["DENOMINATOR_FLOOR", "OPEN_LOOP_OMEGA", "PRINTED_STACK", "RAMP_FLOOR", "SINGULAR_L", "TANGENT_FLOOR",
@@ -42,4 +40,4 @@ __all__ = ["DENOMINATOR_FLOOR", "OPEN_LOOP_OMEGA", "PRINTED_STACK", "RAMP_FLOOR"
            "GroupOrbitParams", "GroupStackParams", "SocialConstraintParams", "corridor_following",
            "corridor_following_printed", "desired_bearing", "desired_vanishing_point", "doorway_coefficients",
            "doorway_passing", "doorway_passing_printed", "group_activations", "group_joining_stack", "group_orbit",
-           "group_qp_levels", "reactive_speed_scale", "social_constraint", "to_axle_point"]
+           "reactive_speed_scale", "to_axle_point"]

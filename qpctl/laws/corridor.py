@@ -61,16 +61,18 @@ def desired_vanishing_point(theta_m: float, theta_m_star: float, gains: Corridor
 
 
 def corridor_following(
-    f: CorridorFeatures, mount: Mount, v_star: float, theta_m_star: float, gains: CorridorLawGains = CorridorLawGains()
+    f: CorridorFeatures, mount: Mount, v_star: float, theta_m_star: float, gains: CorridorLawGains = CorridorLawGains(),
+    jacobian: Array | None = None,
 ) -> float:
     """Corrected corridor following: one composite task for one DOF.
 
     e = x_f - x_f*(theta_m) with x_f* from :func:`desired_vanishing_point`, so
     e_dot = (J_xf - x_f*' J_theta_m) u, and omega = -(lambda e + J_e,v v*) / J_e,omega as in
     (3.14) with a scalar task. Its only equilibrium with omega = 0 is x_f = 0 and
-    theta_m = theta_m*, which removes the line of equilibria of the printed law.
+    theta_m = theta_m*, which removes the line of equilibria of the printed law. ``jacobian``:
+    J of (3.12) for (f, mount) when the caller has it already (the qp tick computes it once).
     """
-    J = corridor_jacobian(f, mount)
+    J = corridor_jacobian(f, mount) if jacobian is None else jacobian
     xf_star, slope = desired_vanishing_point(f.theta_m, theta_m_star, gains)
     row = J[0] - slope * J[1]
     e = f.x_f - xf_star

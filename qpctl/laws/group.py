@@ -13,7 +13,6 @@ from ..clearance import DiscClearance
 from ..features.group import GroupFeatures, group_jacobian, group_jacobian_printed, to_robot_frame
 from ..frames import Mount, wrap_angle
 from ..inverse import continuous_pinv, continuous_pinv_projected, damped_pinv
-from ..task import Task, interval, track
 
 Array = NDArray[np.float64]
 
@@ -21,7 +20,7 @@ Array = NDArray[np.float64]
 #
 # Three laws on the same sensor features (qpctl.features.group): (6.13) as printed, (6.13) with
 # the corrections a true-geometry check asks for, and the default, a heading law that orbits the
-# focus point toward the group's axis. ``group_qp_levels`` recasts the default as a prioritised
+# focus point toward the group's axis. ``qpctl.terms.group`` recasts the default as a prioritised
 # QP whose first level keeps the social constraints.
 
 OPEN_LOOP_OMEGA = 0.3  # rad/s, the open-loop turns of 6.4.3 and 6.5.1
@@ -273,36 +272,6 @@ class SocialConstraintParams:
                 and self.obstacle_reach > self.obstacle):
             raise ValueError("social constraints: intimate, margin and obstacle >= 0, gamma > 0, "
                              "obstacle_reach > obstacle")
-
-
-def social_constraint(name: str, c: DiscClearance, velocities: Array, d_safe: float, gamma: float) -> Task:
-    """Barrier rows grad . u >= -gamma (d - d_safe) - n . c_dot for discs moving at
-    ``velocities`` (n, 2) in the robot frame (a person walking toward the chair tightens it)."""
-    drift = np.einsum("ij,ij->i", c.normal, np.atleast_2d(velocities))
-    return interval(name, c.grad, -gamma * (c.d - d_safe) - drift, np.inf, gain=gamma)
-
-
-def group_qp_levels(u_r: Array, people: DiscClearance | None, people_velocity: Array | None,
-                    o_space: DiscClearance | None, o_space_velocity: Array | None = None,
-                    params: SocialConstraintParams = SocialConstraintParams(),
-                    weights: tuple[float, float] = (1.0, 0.1),
-                    obstacles: DiscClearance | None = None) -> list[list[Task]]:
-    """The group-joining stack as a prioritised QP: level 1 the safety and social constraints
-    (the laser's obstacle points, people's intimate zones and the O-space, barrier rows), level 2
-    the task, the orbit law's command ``u_r`` tracked with ``weights`` on (v, omega). With no
-    constraint active the QP returns ``u_r`` (inside level 0). Velocities are those of the discs
-    in the robot frame; obstacles stand still."""
-    level1: list[Task] = []
-    if obstacles is not None and obstacles.d.size:
-        level1.append(social_constraint("obstacles", obstacles, np.zeros((obstacles.d.size, 2)), params.obstacle,
-                                        params.gamma))
-    if people is not None and people.d.size:
-        vel = np.zeros((people.d.size, 2)) if people_velocity is None else people_velocity
-        level1.append(social_constraint("people", people, vel, params.intimate + params.margin, params.gamma))
-    if o_space is not None:
-        vel = np.zeros((1, 2)) if o_space_velocity is None else np.reshape(o_space_velocity, (1, 2))
-        level1.append(social_constraint("o_space", o_space, vel, params.margin, params.gamma))
-    return [level1, [track("group", u_r, np.array(weights))]]
 
 
 @dataclass(frozen=True)

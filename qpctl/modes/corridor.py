@@ -133,7 +133,7 @@ class Guideline(_Corridor):
         diag = {"h_xf": h[0], "h_theta_m": h[1], "visibility": seen}
         walls = walls_at_pose(self.pose.pose, self.robot.footprint, a.width, c.wall_safe, c.wall_gamma)
         keep = hard_limit_rows(f, J, seen, a)
-        omega = corridor_omega(f, c, self.theta_m_star, float(v_op[0]))
+        omega = corridor_omega(f, c, self.theta_m_star, float(v_op[0]), jacobian=J)
         A = weigh(tick.obs.confidence, danger_assistance(walls.clearance, *c.wall_danger)) * seen
         result = guideline.qp_guideline([walls.task], [keep.task], v_op, np.array([v_op[0], omega]), A, *tick.box,
                                         np.array(a.metric), c.solver, self.qp.warm, tick.coupled)

@@ -1,7 +1,7 @@
 """The group-joining modes (chapter 6): the laser's group features, people and wall returns.
 
 No user command is shared: the law joins the group, ``qp`` keeps it under the safety and
-social constraints of :func:`qpctl.laws.group_qp_levels` (the laser's returns, remembered once
+social constraints, the terms of :mod:`qpctl.terms.group` (the laser's returns, remembered once
 out of view, people's intimate zones and, when the group is seen, its O-space).
 """
 
@@ -12,10 +12,11 @@ import numpy as np
 from ..clearance import disc_clearance, nearest_obstacles
 from ..features.group import to_robot_frame
 from ..hqp import solve_hqp
-from ..laws import group_qp_levels, reactive_speed_scale
+from ..laws import reactive_speed_scale
 from ..memory.laser import LaserMemory
 from ..references.servo import GroupServo
 from ..sharing.result import Shared
+from ..terms.group import group_levels, intimate_rows, o_space_rows, obstacle_rows
 from .base import QP, Mode
 
 ZERO = np.zeros(2)
@@ -72,8 +73,10 @@ class Guideline(_Group):
             o_vel = to_robot_frame(g.laser, f.velocity) - to_robot_frame(g.laser, (0.0, 0.0))
         p_vel = None if people is None else tick.people[:, 2:4]
         _, walls = nearest_obstacles(footprint, self.laser.points, g.social.obstacle_reach)
-        levels = group_qp_levels(u_r, people, p_vel, o_space, o_vel, g.social, obstacles=walls)
-        result = solve_hqp(levels, *tick.box, self.config.solver, warm=self.qp.warm, coupled=tick.coupled)
+        rows = [obstacle_rows(walls, g.social), intimate_rows(people, p_vel, g.social),
+                o_space_rows(o_space, o_vel, g.social)]
+        result = solve_hqp(group_levels(u_r, rows), *tick.box, self.config.solver, warm=self.qp.warm,
+                           coupled=tick.coupled)
         u = self.qp.take(result, diag)
         return Shared(u, (np.abs(u - u_r) > 1e-6).astype(float), None, result.levels, diag)
 

@@ -36,11 +36,13 @@ Array = NDArray[np.float64]
 
 
 # -- corridor (3.2) ------------------------------------------------------------------------------
-def corridor_omega(f: CorridorFeatures, config, theta_m_star: float, v: float, printed: bool = False) -> float:
-    """omega of the corridor law at forward speed v: (3.14) as printed, or the corrected law."""
+def corridor_omega(f: CorridorFeatures, config, theta_m_star: float, v: float, printed: bool = False,
+                   jacobian: Array | None = None) -> float:
+    """omega of the corridor law at forward speed v: (3.14) as printed, or the corrected law
+    (``jacobian``: the features' J of (3.12) at the corridor mount, when the caller has it)."""
     if printed:
         return corridor_following_printed(f, config.corridor_mount, v, config.corridor_law.lam, theta_m_star)
-    return corridor_following(f, config.corridor_mount, v, theta_m_star, config.corridor_law)
+    return corridor_following(f, config.corridor_mount, v, theta_m_star, config.corridor_law, jacobian)
 
 
 # -- doorway (3.3, 4.2) --------------------------------------------------------------------------

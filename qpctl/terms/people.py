@@ -7,9 +7,9 @@ from numpy.typing import NDArray
 
 from ..clearance import disc_clearance
 from ..frames import UNICYCLE_PLANAR
-from ..laws import social_constraint
 from ..robots import Footprint
 from .base import SAFETY, Rows
+from .group import social_constraint
 
 Array = NDArray[np.float64]
 
