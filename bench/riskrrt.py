@@ -170,7 +170,7 @@ def seeding() -> dict:
                        "seeded_lower_J_share": round(float(np.mean(j < j0 - 1e-9)), 3),
                        "equal_J_share": round(float(np.mean(np.abs(j - j0) <= 1e-9)), 3)},
             "chosen_share": {kind: round(chosen.count(kind) / len(chosen), 3)
-                             for kind in ("last branch", "tree", "fan", "stop", "root")},
+                             for kind in ("last branch", "tree", "fan", "rtr", "stop", "root")},
             "closed_loop": {"seeded": outcome(outcomes[True]), "unseeded": outcome(outcomes[False])}}
 
 

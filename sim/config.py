@@ -344,6 +344,24 @@ class IntentionSpec(Strict):
         return (BayesSpec if self.predictor == "bayes" else HindsightSpec).model_validate(self.params)
 
 
+class NavigationPlannerSpec(Strict):
+    """``planner``: the planner whose tracked plan is the navigation run's reference v_r (issue
+    12, sim.planning): ``riskrrt`` (planners.riskrrt, thesis 5.3.3), a plan every ``period``
+    seconds from the snapshot of that tick, delivered ``budget`` seconds later (rounded up to
+    ticks, at least one), each grown for ``iterations`` RRT iterations (reproducible)."""
+
+    name: Literal["riskrrt"] = "riskrrt"
+    period: float = Field(0.3, gt=0)  # s; the tree's node step (peers.md: 0.3 s)
+    budget: float = Field(0.08, ge=0)  # s; the planning time a cycle stands for
+    iterations: int = Field(300, ge=1)
+
+    @model_validator(mode="after")
+    def _budget(self) -> "NavigationPlannerSpec":
+        if self.budget > self.period:
+            raise ValueError(f"budget ({self.budget:g} s) longer than the period ({self.period:g} s)")
+        return self
+
+
 class Scenario(Strict):
     name: str
     seed: int = 0
@@ -356,6 +374,7 @@ class Scenario(Strict):
     user: UserSpec = UserSpec()
     controller: dict[str, Any] = {}
     intention: IntentionSpec | None = None
+    planner: NavigationPlannerSpec | None = None
 
     @model_validator(mode="after")
     def _task_mode(self) -> "Scenario":
@@ -377,6 +396,14 @@ class Scenario(Strict):
         if self.intention is not None and self.robot.model != "unicycle":
             raise ValueError("intention: the predictors read a unicycle's (v, omega) stick; "
                              "robot.model must be unicycle")
+        if self.planner is not None and self.task != "navigation":
+            raise ValueError(f"planner: the planned reference is the reference of task navigation, not {self.task}")
+        if self.planner is not None and self.intention is not None:
+            raise ValueError("planner and intention both give the reference: a scenario takes one of them")
+        if self.planner is not None and self.robot.model != "unicycle":
+            raise ValueError("planner: Risk-RRT and its tracker plan for a unicycle; robot.model must be unicycle")
+        if self.planner is not None and self.planner.period < self.dt:
+            raise ValueError(f"planner.period ({self.planner.period:g} s) shorter than dt ({self.dt:g} s)")
         if self.mode == "policy_blend" and self.intention is None:
             raise ValueError("mode policy_blend blends by the goal's posterior: "
                              "the scenario needs an intention block")

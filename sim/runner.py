@@ -29,6 +29,7 @@ from .humans import SOCIAL_COLUMNS, GroupScene, footprint_outline, social_cleara
 from .intention import INTENT_COLUMNS, INTENT_STREAM, IntentionLoop, IntentionSetup, build_intention, crowd_scene
 from .geometry import footprint_world, polygon_point_distance, polygon_segment_distance
 from .metrics import summarise
+from .planning import PLANNER_STREAM, PlannerLoop, PlannerSetup, build_planner
 from .users import IdealUser, make_user
 from .world import Door, World
 
@@ -59,6 +60,7 @@ class Setup:
     personal: PersonalSpace | None = None  # runs with people: the personal space encroachments are measured with
     interaction: InteractionSpace | None = None  # runs with people: the groups' interaction spaces
     intention: IntentionSetup | None = None  # navigation with an intention block (sim.intention)
+    planner: PlannerSetup | None = None  # navigation with a planner block (sim.planning)
 
     @property
     def people(self) -> bool:
@@ -104,8 +106,10 @@ def prepare(scn: Scenario, base: Path, mode: str | None = None, seed: int | None
                 0.0, np.asarray(scn.robot.start, dtype=float))
         except ValueError as exc:
             raise ConfigError(f"world: {exc}") from None
-    return Setup(scn, world, robot, cams, models, ctrl, door, laser, personal,
-                 social.interaction() if social is not None else None, intention)
+    interaction = social.interaction() if social is not None else None
+    planner = (build_planner(scn.planner, world.segments, robot, scn.dt, personal, interaction)
+               if scn.planner is not None else None)
+    return Setup(scn, world, robot, cams, models, ctrl, door, laser, personal, interaction, intention, planner)
 
 
 def run_variant(scenario: str | Path, controller: dict | None = None, user: dict | None = None,
@@ -192,9 +196,11 @@ SETTLE_WINDOW = 2.0  # s at rest that end a group_joining run with a standing sc
 THROUGH_DEPTH = 1.0  # m past the wall line: a shared-control run has gone through the door
 
 
-def _finished(setup: Setup, pose: Array, crossed: bool) -> bool:
+def _finished(setup: Setup, pose: Array, crossed: bool, goal: Array) -> bool:
     if pose[0] > setup.world.length:
         return True
+    if setup.planner is not None:  # a planned navigation run ends where its planner stops: at the goal
+        return bool(np.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= setup.planner.config.goal_tolerance)
     if setup.door is None or not crossed:
         return False
     return setup.scenario.mode == "autonomous" or _beyond(setup.door, pose) >= THROUGH_DEPTH
@@ -213,8 +219,10 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
     goal = np.array(scn.user.goal if scn.user.goal is not None else (setup.world.length - 2.0, 0.0))
     path = user_route(scn, goal)
     user = make_user(scn.user.model, scn.user.params, goal, rng, scn.duration, path, scn.dt)
-    # the robot's own route follower: v_r of (7.7) for navigation, unless the intention plans it
-    route = IdealUser(goal=goal, route=path) if setup.intention is None else None
+    # the robot's own route follower: v_r of (7.7) for navigation, unless the intention or a planner plans it
+    route = IdealUser(goal=goal, route=path) if setup.intention is None and setup.planner is None else None
+    planning = (PlannerLoop(setup.planner, goal, np.random.default_rng([scn.seed, PLANNER_STREAM]))
+                if setup.planner is not None else None)
     ctrl = SharedController(setup.controller, setup.robot)
     pose = np.array(scn.robot.start, dtype=float)
     n = int(round(scn.duration / scn.dt))
@@ -249,6 +257,10 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
             if social is None or not standing:
                 social = crowd_scene(scene.crowd, setup.personal, setup.interaction)
             obs = _with_people(obs, scene, social, t, pose, outline)
+        planner_faults: tuple[str, ...] = ()
+        if planning is not None:
+            reference, planner_faults = planning.step(k, t, pose, u_prev, social)
+            obs = replace(obs, reference=reference)
         if intent is not None:
             predicted = intent.step(t, pose, obs.v_op, social)
             obs = replace(obs, reference=predicted.reference)
@@ -263,6 +275,8 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
         t0 = time.perf_counter()
         cmd = ctrl.step(obs)
         step_us = (time.perf_counter() - t0) * 1e6
+        if planner_faults:
+            cmd = replace(cmd, faults=cmd.faults + planner_faults)
         violation = not setup.robot.level0(pose, u_prev, scn.dt).contains(cmd.u, tol=1e-9)
         _record(rows, t, pose, obs, cmd, v_int, clear, door_clear, violation, step_us, _true_r(setup, pose))
         if scene is not None and joining:
@@ -272,7 +286,7 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
         elif scene is not None:
             scene.record_social(t, pose)
         crossed = crossed or door_crossed(setup, pose)
-        if _finished(setup, pose, crossed):
+        if _finished(setup, pose, crossed, goal):
             break
         pose = setup.robot.integrate(pose, cmd.u, scn.dt)
         u_prev, force = cmd.u, cmd.force

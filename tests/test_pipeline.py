@@ -171,6 +171,22 @@ def test_a_plan_sampled_on_its_slot_boundaries_is_never_stale():
         assert trusted(plan.sample(t), t, 2) is None, t
 
 
+def test_a_slot_sampled_a_rounding_error_before_its_start_is_not_stamped_in_the_future():
+    """A receding planner's plans start every 0.3 s with slots of 0.3 / 3 s, sampled by a 20 Hz
+    loop: t - t0 lands a rounding error below a slot's start, the tick belongs to that slot, and
+    its start stamped as it was lay after t, which the controller refuses (one tick in five
+    lost its reference in the Risk-RRT runs)."""
+    future = 0
+    for i in range(0, 1200, 6):  # a plan from the snapshot of tick i, sampled over 18 ticks
+        plan = TimedPlan(t0=0.05 * i, dt=0.3 / 3, commands=np.tile([0.3, 0.0], (9, 1)))
+        for k in range(i, i + 18):
+            t = 0.05 * k
+            ref = plan.sample(t)
+            future += ref.t > t
+            assert trusted(ref, t, 2) is None, (i, k)
+    assert future == 0
+
+
 @pytest.mark.parametrize("mode", ["autonomous", "analytic", "qp_linear", "qp"])
 def test_a_reference_of_the_wrong_length_is_refused_by_name(mode):
     """A (1,) v_r broadcast over (v, omega): omega silently took v_r[0]."""

@@ -9,7 +9,8 @@ footprint as a tracker would hand them over (``planners.riskrrt.tracked_people``
 positions and velocities with the tracker's standard deviations, walking groups as F-formations),
 and ``budget`` seconds. It runs in this process, so the simulated clock does not depend on the
 machine: the plan planned from the snapshot at t reaches the tracker ceil(budget / dt) ticks later
-(at least one), as it would from a planner in its own process (``planners.process``). Until the
+(at least one), as it would from a planner in its own process (``planners.process``; the hold and
+the tracker are ``planners.receding.DelayedTracker``). Until the
 first plan arrives, or whenever the tracker has nothing (no plan, a plan not started), the command
 brakes at the rate bounds (``Limits.decelerate``, the safe command). The episode ends when the
 reference point comes within ``tolerance`` of the goal, or at the crossing's time limit.
@@ -32,8 +33,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planners.base import Planner
+from planners.receding import DelayedTracker, Schedule
 from planners.riskrrt.prediction import tracked_people
-from planners.riskrrt.tracking import KanayamaTracker
 from qpctl.robots import Unicycle
 
 from .measures import Trace, people_distances
@@ -60,18 +61,6 @@ class Loop:
     def __post_init__(self) -> None:
         if not (self.dt > 0 and self.tolerance > 0 and self.sensing_range > 0):
             raise ValueError("loop: dt, tolerance and sensing_range must be positive")
-
-
-@dataclass(frozen=True)
-class Schedule:
-    """How a planner is run: a plan every ``period`` seconds with ``budget`` seconds each."""
-
-    period: float
-    budget: float
-
-    def __post_init__(self) -> None:
-        if not (self.period > 0 and self.budget >= 0):
-            raise ValueError("schedule: period > 0 and budget >= 0")
 
 
 @dataclass(frozen=True)
@@ -118,24 +107,19 @@ def run(planner: Planner, schedule: Schedule, replay: CrowdReplay, crossing: Cro
     """The closed loop of the module docstring; returns the trace."""
     robot, dt = loop.robot, loop.dt
     goal = np.asarray(crossing.goal, dtype=float)
-    every = max(int(round(schedule.period / dt)), 1)
-    latency = max(int(math.ceil(schedule.budget / dt - 1e-9)), 1)
-    tracker = KanayamaTracker(limits=robot.limits)
+    delayed = DelayedTracker(schedule, dt, robot.limits)
     pose, u = np.asarray(crossing.start, dtype=float), np.zeros(2)
     poses, commands, seconds = [pose], [], []
-    pending: list[tuple[int, Any]] = []
     ticks = int(math.ceil(crossing.limit / dt - 1e-9))
     for k in range(ticks):
         t = crossing.t0 + k * dt
-        if k % every == 0:
+        if delayed.due(k):
             snap = snapshot(replay.at(t), pose, t, loop)
             started = time.perf_counter()
             plan = planner.plan(np.concatenate([pose, u]), goal, snap, schedule.budget)
             seconds.append(time.perf_counter() - started)
-            pending.append((k + latency, plan))
-        while pending and pending[0][0] <= k:
-            tracker.plan = pending.pop(0)[1]
-        out = tracker.command(pose, t, u, dt)
+            delayed.submit(k, plan)
+        out = delayed.command(k, pose, t, u)
         u = robot.limits.decelerate(u, dt) if out is None or not np.all(np.isfinite(out[0])) else out[0]
         pose = robot.integrate(pose, u, dt)
         poses.append(pose)

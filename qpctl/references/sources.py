@@ -74,13 +74,14 @@ class TimedPlan:
     def sample(self, t: float) -> Reference | None:
         """The command due at ``t`` as a Reference stamped with its own slot's start, valid for
         one slot: past the plan's end the last command ages and becomes stale, before its
-        start there is nothing yet."""
+        start there is nothing yet. A tick a rounding error before a slot's start belongs to
+        that slot, stamped t: never a stamp in the tick's future (which the controller refuses)."""
         n = len(self.commands)
         if n == 0 or not math.isfinite(t) or t < self.t0:
             return None
         # (a tick on a slot's boundary, 2.1 // 0.1 = 20.0, belongs to the slot it starts)
         k = min(int(math.floor((t - self.t0) / self.dt + SLOT_EPS)), n - 1)
-        return Reference(np.asarray(self.commands[k], dtype=float), self.t0 + k * self.dt, self.confidence,
+        return Reference(np.asarray(self.commands[k], dtype=float), min(self.t0 + k * self.dt, t), self.confidence,
                          self.source, self.dt, self.margin)
 
 
