@@ -24,6 +24,8 @@ from .robots import Footprint
 from .sharing.doorway import DoorwayAssistParams
 
 DOORPOST_CLEARANCE = 0.1  # m, side clearance the corrected doorway law keeps from the doorpost (ours)
+# the tasks whose modes read the corridor features against theta_m's intervals (4.11)-(4.12)
+THETA_M_TASKS = ("corridor_following", "doorway_passing")
 
 
 @dataclass(frozen=True)
@@ -137,7 +139,9 @@ class ControllerConfig:
         Computed here:
 
         * ``corridor_assist.theta_m``: (4.11)-(4.12) with the corrections of
-          :mod:`qpctl.corridor_limits`, from ``margins``, unless ``theta_m`` is given;
+          :mod:`qpctl.corridor_limits`, from ``margins``, unless ``theta_m`` is given, for the
+          tasks that keep theta_m in its interval (``THETA_M_TASKS``; the others never read it,
+          and a corridor too narrow for those margins, 1.5 m, is no reason to refuse them);
           ``corridor_assist.width`` is ``corridor_width`` (the rest of ``corridor_assist``,
           e.g. x_f and lam, comes from the ``corridor_assist`` field or its defaults);
         * ``theta_m_star``: from the corridor camera's extrinsics (3.2.4) unless given;
@@ -149,9 +153,9 @@ class ControllerConfig:
         Raises ValueError (a message naming the key) on a bad value, as the constructor does.
         """
         assist = fields.pop("corridor_assist", None) or CorridorAssist()
-        if theta_m is None:
+        if theta_m is None and fields.get("task", cls.task) in THETA_M_TASKS:
             theta_m = Interval(*theta_m_limits(corridor_width, corridor_mount, footprint, margins))
-        fields["corridor_assist"] = replace(assist, theta_m=theta_m, width=corridor_width)
+        fields["corridor_assist"] = replace(assist, theta_m=theta_m or assist.theta_m, width=corridor_width)
         if fields.get("theta_m_star") is None:
             fields["theta_m_star"] = desired_theta_m(corridor_mount)
         law = fields.pop("doorway_law", None) or DoorwayLawParams()

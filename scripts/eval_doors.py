@@ -59,9 +59,6 @@ HEADING = 0.3  # rad, the start's heading is drawn within +-HEADING of the corri
 START_CLEARANCE = 0.1  # m, the start footprint's clearance to the walls at least
 DURATION = 30.0  # s
 BASE = "door_riskrrt"  # the scenario file the runs are built from
-# The controller's config derives corridor following's theta_m limits (4.11)-(4.12) for every task
-# and refuses a 1.5 m corridor with the default heading allowance; no navigation mode reads them.
-INERT = {"corridor_assist": {"heading_allowance": 0.0}}
 
 
 def base_scenario() -> tuple[dict, Path]:
@@ -124,7 +121,7 @@ def scenario(base: dict, width: float, door: float, side: str, mode: str, start,
                                    "doors": [{"side": side, "at": DOOR_AT, "width": door}]}},
             "robot": {**base["robot"], "start": start},
             "user": {**base["user"], "goal": goal, "route": [(DOOR_AT, 0.0)]},
-            "controller": {**base["controller"], **INERT}}
+            "controller": base["controller"]}
     return validate(Scenario, data, "doors")
 
 

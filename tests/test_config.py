@@ -65,6 +65,23 @@ def test_for_robot_equals_the_config_sim_builds_for_the_default_scenario_field_b
     assert code.theta_m_star is not None and code.group.stack.fov == code.group.laser.fov
 
 
+@pytest.mark.parametrize("task, mode, refused", [("corridor_following", "analytic", True),
+                                                  ("doorway_passing", "analytic", True),
+                                                  ("navigation", "qp", False), ("group_joining", "qp", False)])
+def test_a_corridor_too_narrow_for_the_theta_m_margins_refuses_only_the_tasks_that_keep_theta_m(task, mode, refused):
+    """A 1.5 m corridor leaves the default chair no safe theta_m interval (4.11)-(4.12): that is
+    a reason to refuse corridor following, not a navigation run through a door of that corridor
+    (its modes never read theta_m; the door evaluation of Risk-RRT met the refusal)."""
+    build = lambda: ControllerConfig.for_robot(Footprint(), corridor_mount=_camera(440.9, l=0.4, w=0.32, h=0.8),  # noqa: E731
+                                               door_mount=_camera(339.0, l=0.0, w=-0.32, h=0.5, theta=-0.88),
+                                               corridor_width=1.5, task=task, mode=mode)
+    if refused:
+        with pytest.raises(ValueError, match="no safe theta_m interval"):
+            build()
+    else:
+        assert build().corridor_assist.width == 1.5
+
+
 def test_for_robot_keeps_what_it_is_given():
     fp, cam = Footprint(), Mount(l=0.4, w=0.32, h=0.8)
     tm = Interval(-0.8, -0.55, -0.2, 0.3)
