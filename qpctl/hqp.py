@@ -703,8 +703,9 @@ def _held_prefix(stack: _Stack, has_eq: Array, w_u: Array, held: _Held, trace: l
     """Hold at once the levels above the last that the starting command already meets with no
     equality rows (the cascade's second shortcut would hold each as it is, with no solve), up
     to the first that is not; returns how many. The command does not move while they are held,
-    so holding their rows together is holding them one by one. None with a ``trace`` (its
-    per-level problems are recorded one by one) or with no freedom left."""
+    so holding their rows together holds the same set as holding them one by one. Holds none
+    (returns 0) with a ``trace`` (its per-level problems are recorded one by one) or with no
+    freedom left."""
     last = len(stack.starts) - 1
     p = 0
     while p < last and not has_eq[p] and not w_u[slice(*stack.bounds(p))].any():
