@@ -19,37 +19,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from qpctl.robots import Footprint
 
-from .riskrrt.walls import as_segments, footprint_hits
+from .riskrrt.walls import as_segments, footprint_hits, segments_cross
 from .social_costs import SocialScene, polygon_samples
 
 Array = NDArray[np.float64]
-
-
-def segments_cross(origin: ArrayLike, ends: ArrayLike, segments: ArrayLike) -> NDArray[np.bool_]:
-    """(N,) whether the segment from ``origin`` (2,) to each of ``ends`` (N, 2) meets any of
-    ``segments`` (M, 4); touching counts. Orientation signs of the four endpoint triples, with
-    the collinear case decided by overlap of the projections."""
-    o = np.asarray(origin, dtype=float).reshape(2)
-    e = np.asarray(ends, dtype=float).reshape(-1, 2)
-    s = as_segments(segments)
-    if s.shape[0] == 0 or e.shape[0] == 0:
-        return np.zeros(e.shape[0], dtype=bool)
-    a, b = s[None, :, :2], s[None, :, 2:]
-    p, q = o[None, None, :], e[:, None, :]
-
-    def orient(u, v, w):
-        return np.sign((v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0]))
-
-    d1, d2 = orient(a, b, p), orient(a, b, q)
-    d3, d4 = orient(p, q, a), orient(p, q, b)
-    proper = (d1 * d2 <= 0) & (d3 * d4 <= 0)
-    collinear = (d1 == 0) & (d2 == 0) & (d3 == 0) & (d4 == 0)
-    # all four points on one line (a doorpost, a zero-length wall, included): the two segments
-    # meet iff their bounding boxes overlap
-    overlap = np.all(
-        np.maximum(np.minimum(a, b), np.minimum(p, q)) <= np.minimum(np.maximum(a, b), np.maximum(p, q)), axis=-1
-    )
-    return np.any(np.where(collinear, overlap, proper), axis=1)
 
 
 @dataclass(frozen=True, eq=False)

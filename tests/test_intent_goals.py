@@ -27,7 +27,8 @@ from intent.goals import (
 )
 from intent.irl import LinearCost
 from planners.base import Planner
-from planners.free_space import ChairFreeSpace, segments_cross
+from planners.free_space import ChairFreeSpace
+from planners.riskrrt.walls import segments_cross
 from planners.goto import GoToGoal
 from planners.riskrrt.walls import footprint_hits
 from planners.social_costs import polygon_samples, social_scene

@@ -131,7 +131,7 @@ from .prediction import (
 )
 from .risk import RiskModel, node_risk, static_collision
 from .tree import Branch, Goal, NodeTable, Weights, capped, node_collision
-from .walls import as_segments, footprint_hits
+from .walls import as_segments, footprint_hits, segments_cross
 
 Array = NDArray[np.float64]
 
@@ -687,7 +687,7 @@ class RiskRRT:
         along = np.clip((root[0] - gx) * ux + (root[1] - gy) * uy, 0.0, np.maximum(length, 0.0))
         px, py = gx + along * ux, gy + along * uy
         near = np.hypot(px - root[0], py - root[1])
-        seen = ~_crosses(np.column_stack([px, py]), np.array(root[:2]), segments)
+        seen = ~segments_cross(root[:2], np.column_stack([px, py]), segments)
         if not np.any(seen & (length >= 0.0)):
             return None
         k0 = int(np.argmin(np.where(seen & (length >= 0.0), near, np.inf)))
@@ -868,20 +868,6 @@ class RiskRRT:
             at_end = node_collision(hits.reshape(slots.shape[:2]).max(axis=1), at_end)
         discomfort = risk.discomfort if c.risk.social == "cost" else np.zeros(len(at_end))
         return capped(at_end, c.max_node_risk), discomfort
-
-
-def _crosses(points: Array, to: Array, segments: Array) -> NDArray[np.bool_]:
-    """(P,) whether the segment from each of ``points`` (P, 2) to the point ``to`` (2,) properly
-    crosses one of ``segments`` (M, 4) (a line of sight blocked by a wall)."""
-    a, b = segments[None, :, :2], segments[None, :, 2:]
-    p, q = points[:, None, :], np.broadcast_to(to, points.shape)[:, None, :]
-
-    def orient(o, u, w):
-        return np.sign((u[..., 0] - o[..., 0]) * (w[..., 1] - o[..., 1])
-                       - (u[..., 1] - o[..., 1]) * (w[..., 0] - o[..., 0]))
-
-    hit = (orient(p, q, a) * orient(p, q, b) < 0) & (orient(a, b, p) * orient(a, b, q) < 0)
-    return hit.any(axis=1)
 
 
 def _grown(footprint: Footprint, margin: float) -> Footprint:

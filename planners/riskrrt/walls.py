@@ -10,7 +10,8 @@ a doorpost is a segment of zero length. Two exact, vectorised tests:
   separating-axis theorem. Two convex sets in the plane are disjoint iff their projections on one of
   the edge normals of either set are disjoint; for a rectangle and a segment those are the robot's x
   and y axes and the segment's normal, so three interval tests per pair decide exactly (touching
-  counts as a hit). ``bench/riskrrt_static.py`` times it against python-fcl.
+  counts as a hit). ``bench/riskrrt_static.py`` times it against python-fcl;
+* ``segments_cross``: whether segments from one point meet any wall (lines of sight).
 """
 
 from __future__ import annotations
@@ -94,3 +95,30 @@ def _hits(footprint: Footprint, q: Array, s: Array) -> NDArray[np.bool_]:
     reach = hx * np.abs(u @ n.T) + hy * np.abs(v @ n.T)
     hit &= np.abs(box @ n.T - np.sum(n * a, axis=1)) <= reach
     return np.any(hit, axis=1)
+
+
+def segments_cross(origin: ArrayLike, ends: ArrayLike, segments: ArrayLike) -> NDArray[np.bool_]:
+    """(N,) whether the segment from ``origin`` (2,) to each of ``ends`` (N, 2) meets any of
+    ``segments`` (M, 4); touching counts. Orientation signs of the four endpoint triples, with
+    the collinear case decided by overlap of the projections."""
+    o = np.asarray(origin, dtype=float).reshape(2)
+    e = np.asarray(ends, dtype=float).reshape(-1, 2)
+    s = as_segments(segments)
+    if s.shape[0] == 0 or e.shape[0] == 0:
+        return np.zeros(e.shape[0], dtype=bool)
+    a, b = s[None, :, :2], s[None, :, 2:]
+    p, q = o[None, None, :], e[:, None, :]
+
+    def orient(u, v, w):
+        return np.sign((v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0]))
+
+    d1, d2 = orient(a, b, p), orient(a, b, q)
+    d3, d4 = orient(p, q, a), orient(p, q, b)
+    proper = (d1 * d2 <= 0) & (d3 * d4 <= 0)
+    collinear = (d1 == 0) & (d2 == 0) & (d3 == 0) & (d4 == 0)
+    # all four points on one line (a doorpost, a zero-length wall, included): the two segments
+    # meet iff their bounding boxes overlap
+    overlap = np.all(
+        np.maximum(np.minimum(a, b), np.minimum(p, q)) <= np.minimum(np.maximum(a, b), np.maximum(p, q)), axis=-1
+    )
+    return np.any(np.where(collinear, overlap, proper), axis=1)
