@@ -35,13 +35,19 @@ streams (ours replayed reproduces the online goals exactly: ``replay_reproduces_
 
 Sharing (``sharing``): per user and mode over the ``group`` and ``door_right`` routes and the
 evaluation seeds: (7.7)-(7.9) with P_g (``pg``: ``analytic``, ``confidence: predicted``), the
-same with P_g = 1 (``pg_one``), both also with the real drivers' learned C_U (``pg_learned``,
+same with P_g = 1 (``pg_one``), the chapter 8 QP with P_g (``qp_pg``: ``qp``, (7.7) under the
+barriers on the laser's walls and people's intimate zones), the first two also with the real drivers' learned C_U (``pg_learned``,
 ``pg_one_learned``), policy blending with the baseline's predictor (``policy_blend``:
 ``hindsight``) and no assistance (``none``): collisions (walls and people), user exertion [rad],
 the mean |u - v_op| of v [m/s] and omega [rad/s] (the user's command as the blend receives it),
 goals reached, social encroachments.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/intent_eval.py [--seeds 3] [--workers 2]
+        [--planner goto|riskrrt] [--sharing-only]
+
+``--planner riskrrt``: Risk-RRT (the scenario's planner block, sim.planning) plans toward the
+predicted goal in the sharing runs instead of the go-to-goal planner, which drives straight at
+it, through door frames; ``--sharing-only``: the sharing table alone.
 
 Prints one JSON object. Runs take a few minutes on two cores.
 """
@@ -107,6 +113,7 @@ def sharing_modes(theta_real: np.ndarray | None) -> dict:
     modes = {"none": ("none", {}),
              "pg": ("analytic", {"confidence": "predicted"}),
              "pg_one": ("analytic", {"confidence": "one"}),
+             "qp_pg": ("qp", {"confidence": "predicted"}),
              "policy_blend": ("policy_blend", {"predictor": "hindsight", "params": {}})}
     if theta_real is not None:
         learned = {"likelihood": "learned", "theta": [float(x) for x in theta_real]}
@@ -124,8 +131,12 @@ def _route_length(route, goal, start) -> float:
     return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
 
 
-def scenario(user: str, route: str, seed: int, mode: str, intention: dict | None = None) -> tuple[Scenario, Path]:
-    """intent_hallway with the user, route, mode and intention changes, validated."""
+def scenario(user: str, route: str, seed: int, mode: str, intention: dict | None = None,
+             planner: str | None = None) -> tuple[Scenario, Path]:
+    """intent_hallway with the user, route, mode and intention changes, validated; ``planner``
+    ``riskrrt``: the scenario's planner block (sim.planning, its defaults) plans toward the
+    predicted goal instead of the intention's go-to-goal planner (not in mode ``none``, which
+    shares nothing)."""
     base, folder = load_scenario(SCENARIO)
     way, goal, _ = ROUTES[route]
     data = base.model_dump()
@@ -137,13 +148,14 @@ def scenario(user: str, route: str, seed: int, mode: str, intention: dict | None
         intent["params"] = {**intent.get("params", {}), **({"u_max": gain, "u_min": (-gain[0], -gain[1])}
                                                            if intent.get("predictor", "bayes") == "bayes" else {})}
     data["intention"] = intent
+    if planner is not None and mode != "none":
+        data["planner"] = {"name": planner}
     return Scenario.model_validate(data), folder
 
 
 def run_with_metrics(job: tuple) -> dict:
     """One simulated run: the logged columns the evaluation needs and the run's metrics."""
-    user, route, seed, mode, intention = job
-    scn, folder = scenario(user, route, seed, mode, intention)
+    scn, folder = scenario(*job)
     res = simulate(prepare(scn, folder))
     r = res.rows
     keep = ("t", "x", "y", "theta", "v", "omega", "v_op", "omega_op", "v_op_raw", "omega_op_raw", "goal_x", "goal_y",
@@ -229,10 +241,38 @@ def learn_theta(runs: list[dict], user: str, dt: float) -> np.ndarray:
     return fit_maxent(concatenate(parts)).theta
 
 
+def sharing_table(watched: list[dict], shared: list[dict], modes: dict, seeds: tuple[int, ...]) -> dict:
+    """Per user and sharing mode over the sharing routes and ``seeds`` (module docstring)."""
+    sharing: dict = {}
+    for u in USERS:
+        sharing[u] = {}
+        for name, (mode, intent) in modes.items():
+            if name == "none":
+                runs = [w for w in watched if w["job"][0] == u and w["job"][1] in SHARING_ROUTES and w["job"][2] in seeds]
+            else:
+                runs = [w for w in shared if w["job"][0] == u and w["job"][3] == mode and w["job"][4] == intent]
+            m = [w["metrics"] for w in runs]
+            dv = np.concatenate([np.abs(w["rows"]["v"] - w["rows"]["v_op"]) for w in runs])
+            dw = np.concatenate([np.abs(w["rows"]["omega"] - w["rows"]["omega_op"]) for w in runs])
+            sharing[u][name] = {
+                "runs": len(runs),
+                "collisions": int(sum(x["collisions"] for x in m)),
+                "social_encroachments": int(sum(x["social_encroachments"] for x in m)),
+                "reached_goal": int(sum(bool(x["reached_goal"]) for x in m)),
+                "user_exertion_rad": round(float(np.mean([x["user_exertion"] for x in m])), 4),
+                "disagreement_v_mps": round(float(np.mean(dv)), 4),
+                "disagreement_omega_radps": round(float(np.mean(dw)), 4),
+            }
+    return sharing
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=3, help="evaluation seeds 0..N-1")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--planner", choices=("goto", "riskrrt"), default="goto",
+                    help="what plans toward the predicted goal in the sharing runs")
+    ap.add_argument("--sharing-only", action="store_true", help="the sharing table alone (no prediction measures)")
     args = ap.parse_args(argv)
     if args.seeds < 1 or args.workers < 1:
         print("intent_eval: --seeds and --workers must be at least 1", file=sys.stderr)
@@ -247,12 +287,18 @@ def main(argv: list[str] | None = None) -> int:
 
     theta_real = real_theta()
     modes = sharing_modes(theta_real)
-    watch = [(u, r, s, "none", None) for u in USERS for r in ROUTES for s in seeds + TRAIN_SEEDS]
-    share = [(u, r, s, mode, intent) for u in USERS for r in SHARING_ROUTES for s in seeds
+    planner = None if args.planner == "goto" else args.planner
+    routes, watch_seeds = (SHARING_ROUTES, seeds) if args.sharing_only else (tuple(ROUTES), seeds + TRAIN_SEEDS)
+    watch = [(u, r, s, "none", None, None) for u in USERS for r in routes for s in watch_seeds]
+    share = [(u, r, s, mode, intent, planner) for u in USERS for r in SHARING_ROUTES for s in seeds
              for name, (mode, intent) in modes.items() if name != "none"]
     with ProcessPoolExecutor(args.workers) as pool:
         watched = list(pool.map(run_with_metrics, watch))
         shared = list(pool.map(run_with_metrics, share))
+    sharing = sharing_table(watched, shared, modes, seeds)
+    if args.sharing_only:
+        print(json.dumps({"planner": args.planner, "sharing": sharing, "seeds": list(seeds), "users": list(USERS)}))
+        return 0
 
     eval_runs = [w for w in watched if w["job"][2] in seeds]
     theta = {u: learn_theta([w for w in watched if w["job"][0] == u and w["job"][2] in TRAIN_SEEDS], u, dt)
@@ -307,26 +353,6 @@ def main(argv: list[str] | None = None) -> int:
                        "arrivals": len(per[v][u]["leads"])}
                    for v in variants} for u in USERS}
 
-    sharing = {}
-    for u in USERS:
-        sharing[u] = {}
-        for name, (mode, intent) in modes.items():
-            if name == "none":
-                runs = [w for w in watched if w["job"][0] == u and w["job"][1] in SHARING_ROUTES and w["job"][2] in seeds]
-            else:
-                runs = [w for w in shared if w["job"][0] == u and w["job"][3] == mode and w["job"][4] == intent]
-            m = [w["metrics"] for w in runs]
-            dv = np.concatenate([np.abs(w["rows"]["v"] - w["rows"]["v_op"]) for w in runs])
-            dw = np.concatenate([np.abs(w["rows"]["omega"] - w["rows"]["omega_op"]) for w in runs])
-            sharing[u][name] = {
-                "runs": len(runs),
-                "collisions": int(sum(x["collisions"] for x in m)),
-                "social_encroachments": int(sum(x["social_encroachments"] for x in m)),
-                "reached_goal": int(sum(bool(x["reached_goal"]) for x in m)),
-                "user_exertion_rad": round(float(np.mean([x["user_exertion"] for x in m])), 4),
-                "disagreement_v_mps": round(float(np.mean(dv)), 4),
-                "disagreement_omega_radps": round(float(np.mean(dw)), 4),
-            }
     out = {
         "direction_within_30deg": share_of("ours"),
         "lead_time_s": lead_of("ours"),

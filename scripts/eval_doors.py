@@ -25,7 +25,9 @@ sampled every 0.25 degrees and the drive every 5 mm, the stop depth searched on 
 then on a 2 mm grid around the best). A run that fails where that manoeuvre keeps a margin fails
 because of the planner.
 
-    python scripts/eval_doors.py [--starts 10] [--seed 0] [--jobs 2] [--table]
+    python scripts/eval_doors.py [--starts 10] [--seed 0] [--jobs 2] [--modes autonomous qp] [--table]
+
+(the starts depend on ``--seed`` and ``--starts`` only, so a subset of the modes runs on the same starts)
 
 prints one JSON object (``--table``: a markdown table after it).
 """
@@ -138,8 +140,8 @@ def time_to_pass(rows: dict, world: World, foot: Footprint) -> float | None:
 
 def wall_line_clearance(rows: dict, world: World, foot: Footprint) -> float:
     """The smallest distance of the footprint's corners to the door wall's line, taken as an
-    unbroken wall (positive inside the corridor): what the ``qp`` mode's wall barrier, which sees
-    the corridor's walls from its features and no door, keeps at ``controller.wall_safe``."""
+    unbroken wall (positive inside the corridor): a chair held at the door's wall line keeps this
+    positive."""
     d = world.doors[0]
     inward = -1.0 if d.side == "left" else 1.0
     out = np.inf
@@ -163,7 +165,7 @@ def one(job) -> dict:
             "faults": faults}
 
 
-def evaluate(n: int, seed: int, jobs: int) -> dict:
+def evaluate(n: int, seed: int, jobs: int, modes: tuple[str, ...] = MODES) -> dict:
     base, base_dir = base_scenario()
     foot = Footprint()
     rng = np.random.default_rng(seed)
@@ -171,8 +173,8 @@ def evaluate(n: int, seed: int, jobs: int) -> dict:
     for width, door, side in itertools.product(WIDTHS, DOORS, SIDES):
         world = world_of(width, door, side)
         s = starts(world, foot, n, rng)
-        for mode in MODES:
-            cases.append((width, door, side, mode, world if mode == MODES[0] else None))
+        for mode in modes:
+            cases.append((width, door, side, mode, world if mode == modes[0] else None))
             work += [(str(base_dir), scenario(base, width, door, side, mode, st, seed + i)) for i, st in enumerate(s)]
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         worlds = [c[4] for c in cases if c[4] is not None]
@@ -216,11 +218,12 @@ def main() -> None:
     ap.add_argument("--starts", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--modes", nargs="+", choices=MODES, default=list(MODES))
     ap.add_argument("--table", action="store_true")
     args = ap.parse_args()
     if args.starts < 1 or args.jobs < 1 or args.seed < 0:
         ap.error("--starts and --jobs must be >= 1 and --seed >= 0")
-    out = evaluate(args.starts, args.seed, args.jobs)
+    out = evaluate(args.starts, args.seed, args.jobs, tuple(args.modes))
     print(json.dumps(out))
     if args.table:
         print(table(out))

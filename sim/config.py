@@ -297,7 +297,8 @@ class GoalsSpec(Strict):
 
 class PlannerSpec(Strict):
     """The planner toward the predicted goal (planners.goto.GoToGoal, whose defaults these are),
-    replanned every ``period`` seconds (0: every tick) and on every new goal."""
+    replanned every ``period`` seconds (0: every tick) and on every new goal; with the scenario's
+    ``planner`` block (Risk-RRT), that planner plans toward the goal instead."""
 
     speed: float = Field(_default(GoToGoal, "speed"), gt=0)
     k_v: float = Field(_default(GoToGoal, "k_v"), gt=0)
@@ -398,8 +399,9 @@ class Scenario(Strict):
                              "robot.model must be unicycle")
         if self.planner is not None and self.task != "navigation":
             raise ValueError(f"planner: the planned reference is the reference of task navigation, not {self.task}")
-        if self.planner is not None and self.intention is not None:
-            raise ValueError("planner and intention both give the reference: a scenario takes one of them")
+        if self.planner is not None and self.intention is not None and self.intention.planner != PlannerSpec():
+            raise ValueError("intention.planner and planner both plan toward the predicted goal: "
+                             "with a planner block, the intention's goals go to it; drop intention.planner")
         if self.planner is not None and self.robot.model != "unicycle":
             raise ValueError("planner: Risk-RRT and its tracker plan for a unicycle; robot.model must be unicycle")
         if self.planner is not None and self.planner.period < self.dt:

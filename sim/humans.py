@@ -200,7 +200,10 @@ def visible(pose: Array, mount: Mount, max_range: float, points: Array) -> Array
 
 SOCIAL_COLUMNS = ("people_distance", "intimate_distance", "o_space_clearance", "encroaching")  # social_measures
 TRACK_MEMORY = 10.0  # s a person out of the laser's view stays tracked (ours)
-JOIN_TOLERANCE = (0.1, np.deg2rad(5.0))  # joined: within 0.1 m of the meeting point, facing V_i within 5 deg
+# joined: within 0.1 m of the meeting point, facing V_i within 5 deg (a standing group), or heading
+# along the group's motion within 5 deg (a walking group: a differential drive keeping station with
+# a point that walks must head along its walk, 6.5.3, so it cannot also face V_i)
+JOIN_TOLERANCE = (0.1, np.deg2rad(5.0))
 JOIN_MARGIN = 0.1  # m the footprint keeps from the O-space boundary at the meeting point (ours)
 
 
@@ -368,11 +371,19 @@ class GroupScene:
         target = self._meeting  # of this tick's observation, at the same pose
         f = group_features(pose, self.laser, self.crowd.groups[0].formation(), target)
         m.update(t=t, x=pose[0], y=pose[1], v=u[0], omega=u[-1], meeting_error=float(np.hypot(*(pose[:2] - target.pose[:2]))),
-                 facing_error=float(abs(np.arctan2(f.x_h, f.z_h))), z_error=abs(f.z_h - f.z_star),
+                 facing_error=float(abs(np.arctan2(f.x_h, f.z_h))), heading_error=self._along(pose),
+                 z_error=abs(f.z_h - f.z_star),
                  x_error=abs(f.x_h), l_error=abs(f.l_h - f.l_star), in_view=float(group is not None),
                  members_in_view=float(np.all(visible(pose, self.laser, np.inf, self.crowd.groups[0].members()[:, :2]))))
         for k, v in m.items():
             self.rows.setdefault(k, []).append(v)
+
+    def _along(self, pose: Array) -> float:
+        """The chair's heading off the first group's direction of motion [rad]; NaN when it stands."""
+        v = self.crowd.groups[0].velocity
+        if not np.any(v):
+            return float("nan")
+        return float(abs(np.remainder(pose[2] - np.arctan2(v[1], v[0]) + np.pi, 2.0 * np.pi) - np.pi))
 
     def step(self, dt: float, pose: Array) -> None:
         self.crowd.step(dt, footprint_world(pose, self.footprint.corners()))
@@ -394,12 +405,15 @@ class GroupScene:
         discs), ``people_collisions`` (contact events with them), ``social_encroachments``
         (entries into personal spaces or O-spaces), ``intimate_entries`` (of the footprint into
         Hall's 0.45 m zone of anyone), ``o_space_entries``, and the joining measures at the
-        end: distance to the meeting point, facing error, |Z_h - Z_h*|, |X_h|, |L_h - L_h*|,
-        ``joined`` (within ``JOIN_TOLERANCE``: 0.1 m and 5 degrees) and ``time_to_join`` (from
-        when on it stays so), path length, and whether the whole group stayed in the field of
+        end: distance to the meeting point, facing error, heading error along a walking group's
+        motion, |Z_h - Z_h*|, |X_h|, |L_h - L_h*|, ``joined`` (within ``JOIN_TOLERANCE``: 0.1 m
+        and 5 degrees of facing, or of heading along a walking group's motion) and
+        ``time_to_join`` (from when on it stays so), path length, and whether the whole group stayed in the field of
         view after the first time it was in it (``in_view_after_turn``)."""
         r = {k: np.asarray(v, dtype=float) for k, v in self.rows.items()}
-        joined = (r["meeting_error"] <= JOIN_TOLERANCE[0]) & (r["facing_error"] <= JOIN_TOLERANCE[1])
+        walking = bool(np.any(self.crowd.groups[0].velocity))
+        oriented = r["heading_error"] if walking else r["facing_error"]
+        joined = (r["meeting_error"] <= JOIN_TOLERANCE[0]) & (oriented <= JOIN_TOLERANCE[1])
         # the first tick from which the chair stays joined to the end
         settle = int(len(joined) - np.argmin(joined[::-1])) if not joined.all() else 0
         path = float(np.sum(np.hypot(np.diff(r["x"]), np.diff(r["y"]))))
@@ -409,6 +423,7 @@ class GroupScene:
             **self.social_metrics(),
             "meeting_error": float(r["meeting_error"][-1]),
             "facing_error_deg": float(np.rad2deg(r["facing_error"][-1])),
+            "heading_error_deg": float(np.rad2deg(r["heading_error"][-1])) if walking else None,
             "z_error": float(r["z_error"][-1]), "x_error": float(r["x_error"][-1]), "l_error": float(r["l_error"][-1]),
             "joined": bool(joined[-1]),
             "time_to_join": float(r["t"][settle]) if joined[-1] else None,

@@ -6,7 +6,9 @@ Each tick the predictor (:class:`intent.goals.ShortTermGoalPredictor`, 7.2.2 / 8
 hindsight-optimisation baseline :class:`intent.hindsight.HindsightPredictor`) reads the chair's
 pose and the joystick command; its goal goes to the planner through the
 :class:`planners.base.Planner` protocol (:class:`planners.goto.GoToGoal`), replanned every
-``planner.period`` seconds and on every new goal; the plan carries P_g (``TimedPlan.confidence``,
+``planner.period`` seconds and on every new goal (with the scenario's ``planner`` block,
+Risk-RRT in its receding loop plans toward the goal instead: :mod:`sim.planning`, around the
+walls, the door frames and people); the plan carries P_g (``TimedPlan.confidence``,
 1 with ``confidence: one``) and the goal's posterior margin, and reaches the controller as the
 observation's reference (:class:`qpctl.references.TrackedPlan` samples it each tick), where P_g
 scales the assistance in one place (:func:`qpctl.references.reference.weigh`) and the
@@ -46,6 +48,7 @@ from qpctl.sharing.policy import posterior_margin
 
 from .config import ConfigError, IntentionSpec
 from .humans import Crowd, join_clearance
+from .planning import PlannerLoop
 from .world import World
 
 Array = NDArray[np.float64]
@@ -134,6 +137,7 @@ class Prediction:
 
     goal: ShortTermGoal
     reference: Reference | None
+    faults: tuple[str, ...] = ()  # the planner's (sim.planning: planner_failed:...)
 
     @property
     def has_goal(self) -> bool:
@@ -156,9 +160,10 @@ class IntentionLoop:
     """A run's predictor, planner and tracked plan (module docstring); one :meth:`step` per tick."""
 
     def __init__(self, setup: IntentionSetup, rng: np.random.Generator, crowd: Crowd | None, start: Array,
-                 planner: Planner | None = None) -> None:
+                 planner: Planner | None = None, planning: PlannerLoop | None = None) -> None:
         self.setup, self.crowd = setup, crowd
         self.planner = planner or setup.planner
+        self.planning = planning  # the scenario's planner block (Risk-RRT) plans toward the goal instead
         self.tracked = TrackedPlan()
         self.goal: Array | None = None  # the goal the current plan leads to
         if setup.goal_params is not None:
@@ -182,7 +187,10 @@ class IntentionLoop:
         meeting = meeting_goals([g.formation() for g in self.crowd.groups], pose, s.meeting_clearance)
         return np.vstack([s.fixed_goals, meeting])
 
-    def step(self, t: float, pose: Array, v_op: Array, social: SocialScene | None) -> Prediction:
+    def step(self, t: float, pose: Array, v_op: Array, social: SocialScene | None, k: int = 0,
+             u_prev: Array | None = None) -> Prediction:
+        """Tick ``k`` at ``t``; ``u_prev``, the command sent last tick, is what Risk-RRT plans
+        from (None: at rest)."""
         s = self.setup
         if s.goal_params is not None:
             free = ChairFreeSpace(s.footprint, s.walls, social)
@@ -192,14 +200,31 @@ class IntentionLoop:
         out = Prediction(goal, None)
         if not out.has_goal:
             self.tracked.plan, self.goal = None, None
+            if self.planning is not None:
+                self.planning.stop()
             return out
         if self.released(v_op):
             return out
+        if self.planning is not None:
+            return self.planned(out, k, t, pose, np.zeros(2) if u_prev is None else u_prev, social)
         plan = self.tracked.plan
         if plan is None or self.goal is None or not np.array_equal(self.goal, goal.pose) \
                 or t - plan.t0 >= s.period - PLAN_EPS:
             plan = self.planner.plan(pose, goal.pose, {"t": t}, s.period)
             self.goal = goal.pose.copy()
-        confidence = 1.0 if s.spec.confidence == "one" else goal.confidence
-        self.tracked.plan = replace(plan, confidence=confidence, margin=out.margin(), source="intention")
+        self.tracked.plan = replace(plan, confidence=self.confidence(goal), margin=out.margin(), source="intention")
         return replace(out, reference=self.tracked.plan.sample(t))
+
+    def confidence(self, goal: ShortTermGoal) -> float:
+        """What weighs the assistance: the goal's P_g, or 1 with ``confidence: one``."""
+        return 1.0 if self.setup.spec.confidence == "one" else goal.confidence
+
+    def planned(self, out: Prediction, k: int, t: float, pose: Array, u_prev: Array,
+                social: SocialScene | None) -> Prediction:
+        """Risk-RRT's tracked plan toward the predicted goal (:class:`sim.planning.PlannerLoop`,
+        replanned every period and on every new goal), weighed by the goal's P_g."""
+        self.planning.retarget(out.goal.pose)
+        ref, faults = self.planning.step(k, t, pose, u_prev, social)
+        if ref is not None:
+            ref = replace(ref, confidence=self.confidence(out.goal), margin=out.margin(), source="intention")
+        return replace(out, reference=ref, faults=faults)

@@ -1,6 +1,8 @@
 """A navigation run's planner (issue 12): Risk-RRT (thesis 5.3.3, Algorithm 1) plans from
 ``robot.start`` to ``user.goal`` in a receding loop, and the Kanayama tracker turns its plan into
-the reference v_r of (7.7) that the controller gets as ``Observation.reference``.
+the reference v_r of (7.7) that the controller gets as ``Observation.reference``. With an
+``intention`` block too, it plans toward the predicted short-term goal instead, replanned on every
+new goal (``sim.intention``: the design card's loop, joystick -> goal -> Risk-RRT -> sharing).
 
 The planner runs in this process with a fixed number of RRT iterations per cycle
 (``RiskRRT.solve(..., iterations=n)``), so a run is reproducible from the scenario's seed and does
@@ -78,6 +80,19 @@ class PlannerLoop:
         self.planner = planner or RiskRRT(setup.config, rng=rng)
         self.delayed = DelayedTracker(setup.schedule, setup.dt, setup.config.limits)
         self.name = setup.spec.name
+        self.replan = False  # plan on the next step, off the period's grid (a new goal)
+
+    def retarget(self, goal: Array) -> None:
+        """Plan toward ``goal`` from the next step on (the intention's predicted goal); the plan
+        in use is tracked until the new one arrives."""
+        goal = np.asarray(goal, dtype=float)
+        if goal.shape != self.goal.shape or not np.array_equal(goal, self.goal):
+            self.goal, self.replan = goal.copy(), True
+
+    def stop(self) -> None:
+        """No goal to plan toward: the plans are dropped, and the next goal is planned at once."""
+        self.delayed.drop()
+        self.replan = True
 
     def step(self, k: int, t: float, pose: Array, u_prev: Array,
              social: SocialScene | None = None) -> tuple[Reference | None, tuple[str, ...]]:
@@ -85,7 +100,8 @@ class PlannerLoop:
         snapshot), then the tracked reference (None: no plan in use) and the tick's faults."""
         faults: list[str] = []
         state = np.concatenate([np.asarray(pose, dtype=float)[:3], np.asarray(u_prev, dtype=float)[:2]])
-        if self.delayed.due(k):
+        if self.delayed.due(k) or self.replan:
+            self.replan = False
             try:
                 cycle = self.planner.solve(state, self.goal, self.snapshot(t, social), self.setup.spec.budget,
                                            iterations=self.setup.spec.iterations)

@@ -42,7 +42,7 @@ COLUMNS = (
 ).split(",")
 # group_joining runs add the scene's measures of each tick (sim.humans.GroupScene.record)
 GROUP_COLUMNS = (
-    "meeting_error,facing_error,z_error,x_error,l_error,in_view,members_in_view,people_distance,"
+    "meeting_error,facing_error,heading_error,z_error,x_error,l_error,in_view,members_in_view,people_distance,"
     "intimate_distance,o_space_clearance,encroaching"
 ).split(",")
 
@@ -56,7 +56,7 @@ class Setup:
     models: dict[str, Mount]
     controller: ControllerConfig
     door: Door | None
-    laser: tuple[Mount, float] | None = None  # runs with people: the true laser and its range
+    laser: tuple[Mount, float] | None = None  # navigation and runs with people: the true laser and its range
     personal: PersonalSpace | None = None  # runs with people: the personal space encroachments are measured with
     interaction: InteractionSpace | None = None  # runs with people: the groups' interaction spaces
     intention: IntentionSetup | None = None  # navigation with an intention block (sim.intention)
@@ -65,7 +65,7 @@ class Setup:
     @property
     def people(self) -> bool:
         """The run simulates people (group_joining, or navigation in a world with people)."""
-        return self.laser is not None
+        return self.personal is not None
 
 
 @dataclass
@@ -95,8 +95,8 @@ def prepare(scn: Scenario, base: Path, mode: str | None = None, seed: int | None
     if door is not None:
         ctrl = replace(ctrl, door_mount=models["door_left" if door.side == "left" else "door_right"])
     with_people = scn.task == "group_joining" or bool(scn.world.people or scn.world.groups)
-    laser = load_laser(scn.robot, base) if with_people else None
-    social = load_social() if laser is not None else None
+    laser = load_laser(scn.robot, base) if with_people or scn.task == "navigation" else None
+    social = load_social() if with_people else None
     personal = social.personal() if social is not None else None
     intention = (build_intention(scn.intention, world, robot, scn.dt, len(scn.world.groups))
                  if scn.intention is not None else None)
@@ -149,7 +149,7 @@ def stick_command(robot, v: Array) -> Array:
 
 def observe(setup: Setup, t: float, pose: Array, v_op: Array, route=None, clearance: float | None = None) -> Observation:
     """What the controller receives: the true cameras' features (doorposts measured through
-    the model's height) and, for navigation, the route follower's v_r and the distance to
+    the model's height) and, for navigation, the route follower's v_r, the laser's returns and the distance to
     danger (the footprint's clearance, as a laser would give it; ``clearance`` when the caller
     has it already). ``v_op`` is the user's (forward, turn), given to the robot through
     :func:`stick_command`."""
@@ -158,7 +158,9 @@ def observe(setup: Setup, t: float, pose: Array, v_op: Array, route=None, cleara
     if setup.scenario.task == "navigation":
         v_r = stick_command(setup.robot, route.intended(t, pose)) if route is not None else None
         d = clearances(setup, pose)[0] if clearance is None else clearance
-        return Observation(t=t, v_op=v_op, joystick_t=t, corridor=corridor, v_r=v_r, danger_distance=d)
+        scan = sensors.laser_scan(pose, *setup.laser, setup.world.segments)  # the walls as they are, doors open
+        return Observation(t=t, v_op=v_op, joystick_t=t, corridor=corridor, v_r=v_r, danger_distance=d,
+                           obstacles=scan)
     posts = ()
     if setup.door is not None:
         role = "door_left" if setup.door.side == "left" else "door_right"
@@ -236,7 +238,8 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
     joining = scn.task == "group_joining"
     outline = footprint_outline(setup.robot.footprint, 0.05)
     intent = (IntentionLoop(setup.intention, np.random.default_rng([scn.seed, INTENT_STREAM]),
-                            scene.crowd if scene is not None else None, pose) if setup.intention is not None else None)
+                            scene.crowd if scene is not None else None, pose, planning=planning)
+              if setup.intention is not None else None)
     if intent is not None:
         rows.update({c: [] for c in INTENT_COLUMNS})
     # a standing crowd's social spaces are the same every tick: built once
@@ -258,12 +261,12 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
                 social = crowd_scene(scene.crowd, setup.personal, setup.interaction)
             obs = _with_people(obs, scene, social, t, pose, outline)
         planner_faults: tuple[str, ...] = ()
-        if planning is not None:
+        if planning is not None and intent is None:
             reference, planner_faults = planning.step(k, t, pose, u_prev, social)
             obs = replace(obs, reference=reference)
-        if intent is not None:
-            predicted = intent.step(t, pose, obs.v_op, social)
-            obs = replace(obs, reference=predicted.reference)
+        if intent is not None:  # with a planner block, the planner plans toward the predicted goal
+            predicted = intent.step(t, pose, obs.v_op, social, k, u_prev)
+            obs, planner_faults = replace(obs, reference=predicted.reference), predicted.faults
             for c, v in predicted.row().items():
                 rows[c].append(v)
         if sense is not None:

@@ -127,6 +127,27 @@ def test_asc_run_joins_the_pair(tmp_path):
     assert min(float(r["o_space_clearance"]) for r in rows) == pytest.approx(m["min_o_space_clearance"], abs=1e-6)
 
 
+def test_a_walking_group_is_joined_by_walking_with_it_at_its_meeting_point():
+    """6.5.3's moving pair (0.1 m/s at -135 degrees): the meeting point walks, so a differential
+    drive that keeps station at it heads along the walk and cannot also face the O-space (the
+    facing error stays near 73 degrees). Joined is then within 0.1 m of the meeting point,
+    heading along the group's motion within 5 degrees, to the end of the run."""
+    run = run_variant(CONFIGS / "scenarios" / "group_moving.yaml")
+    m, r = run.result["metrics"], run.rows
+    assert m["joined"] and m["meeting_error"] < 0.1 and m["heading_error_deg"] < 5.0
+    assert m["facing_error_deg"] > 45.0  # the standing group's test would say not joined
+    after = r["t"] >= m["time_to_join"]
+    assert after.sum() > 100 and np.all(r["meeting_error"][after] <= 0.1)
+    along = np.unwrap(r["theta"][after]) - np.arctan2(-1.0, -1.0)
+    assert np.all(np.abs(np.remainder(along + np.pi, 2 * np.pi) - np.pi) <= np.deg2rad(5.0))
+    speed = np.hypot(np.diff(r["x"][after]), np.diff(r["y"][after])) / np.diff(r["t"][after])
+    assert np.median(speed) == pytest.approx(0.1, abs=0.01)  # it walks with the group
+    # a standing group has no direction of motion: the heading measure is absent
+    standing = run_variant(CONFIGS / "scenarios" / "group_pair.yaml").result["metrics"]
+    assert standing["heading_error_deg"] is None and np.all(np.isnan(
+        run_variant(CONFIGS / "scenarios" / "group_pair.yaml").rows["heading_error"]))
+
+
 def test_qp_form_keeps_walkers_out_of_the_intimate_zone():
     """6.5.3's second scenario, first 30 s (both walkers cross): no contact and no entry of
     the footprint into anyone's 0.45 m intimate zone."""

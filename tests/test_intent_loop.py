@@ -163,6 +163,57 @@ def test_posterior_margin():
     assert posterior_margin([1.0], 0) == 1.0
 
 
+# -- Risk-RRT toward the predicted goal ------------------------------------------------------------
+class RecordingPlanner:
+    """Risk-RRT, with the goal and time of every cycle it is asked for."""
+
+    def __init__(self, inner) -> None:
+        self.inner, self.calls = inner, []
+
+    def solve(self, state, goal, snapshot, budget, iterations=None):
+        self.calls.append((float(snapshot["t"]), np.array(goal, dtype=float)))
+        return self.inner.solve(state, goal, snapshot, budget, iterations=iterations)
+
+
+def test_with_a_planner_block_risk_rrt_plans_toward_each_predicted_goal_weighed_by_pg():
+    """The design card's loop: the goal predicted at a tick is the goal Risk-RRT plans toward,
+    replanned on the tick a new goal appears and every period meanwhile; its tracked plan is the
+    reference, with that tick's P_g and posterior margin."""
+    from planners.riskrrt.planner import RiskRRT
+    from sim.intention import IntentionLoop
+    from sim.planning import PlannerLoop
+
+    scn = hallway(world={**HALLWAY["world"], "groups": []}, planner={"name": "riskrrt", "iterations": 60})
+    setup = prepare(scn, SCENARIOS)
+    rec = RecordingPlanner(RiskRRT(setup.planner.config, rng=np.random.default_rng(0)))
+    planning = PlannerLoop(setup.planner, np.zeros(3), np.random.default_rng(0), planner=rec)
+    pose = np.array(scn.robot.start, dtype=float)
+    loop = IntentionLoop(setup.intention, np.random.default_rng(1), None, pose, planning=planning)
+    every = setup.planner.schedule.every(scn.dt)
+    u, goals, refs = np.zeros(2), [], []
+    for k in range(60):
+        t = k * scn.dt
+        v_op = np.array([0.4, -0.15 if k >= 30 else 0.0])  # along the corridor, then toward the right door
+        out = loop.step(t, pose, v_op, None, k, u)
+        goals.append(out.goal.pose.copy() if out.has_goal else None)
+        refs.append(out.reference)
+        if out.reference is not None:
+            assert out.reference.source == "intention"
+            assert out.reference.confidence == out.goal.confidence and out.reference.margin == out.margin()
+        u = out.reference.v_r if out.reference is not None else v_op
+        pose = setup.robot.integrate(pose, u, scn.dt)
+    planned = {round(t / scn.dt): g for t, g in rec.calls}
+    assert planned, "the planner was never asked"
+    for k, g in planned.items():
+        assert goals[k] is not None and np.array_equal(g, goals[k])
+    new_goal = [k for k in range(1, 60) if goals[k] is not None and
+                (goals[k - 1] is None or not np.array_equal(goals[k], goals[k - 1]))]
+    assert new_goal and all(k in planned for k in new_goal)
+    assert len({tuple(g) for g in planned.values()}) >= 2  # the goal did change on the way
+    assert all(k % every == 0 or k in new_goal for k in planned)
+    assert sum(r is not None for r in refs) > 40
+
+
 # -- bad intention blocks --------------------------------------------------------------------------
 @pytest.mark.parametrize("change, words", [
     ({"intention": {"predictor": "oracle"}}, ["intention", "predictor"]),

@@ -277,3 +277,22 @@ def test_at_the_goal_the_plan_is_a_stop_within_the_rate_bounds():
     u = np.vstack([[0.6, 0.4], cycle.plan.commands])
     assert np.all(np.abs(np.diff(u, axis=0)) <= LIM.du_max * cycle.plan.dt + 1e-12)
     np.testing.assert_allclose(u[-1], 0.0)
+
+
+def test_between_nodes_of_equal_cost_the_oldest_is_chosen_whatever_the_order_listed():
+    """OMPL lists its tree in the order of its nearest-neighbour structure, whose pivots come
+    from a generator seeded by the clock, and equal nodes are common (the rtr chains share their
+    first turn): the choice must not depend on that order (door_riskrrt --mode qp drove two
+    different ways in about one run of four before)."""
+    from planners.riskrrt.tree import Goal, NodeTable, Weights
+
+    root = (0.0, 0.0, 0.0, 0.0, 0.0)
+    table = NodeTable(root, 2)
+    twin = [(1.0, 0.5, 0.3, 0.4, 0.1)] * 2
+    for _ in range(3):  # nodes 1, 2 and 3 are the same state: equal (J)
+        table.add(0, (0.4, 0.1), 0.3, twin)
+    table.add(0, (0.4, -0.1), 0.3, [(1.0, -0.9, -0.3, 0.4, -0.1)] * 2)  # farther from the goal
+    table.evaluate(lambda poses, times, slots: (np.zeros(len(poses)), np.zeros(len(poses))))
+    goal, weights = Goal.of((3.0, 0.5), 0.5), Weights()
+    orders = [np.array(o) for o in ([1, 2, 3, 4], [3, 2, 1, 4], [4, 2, 3, 1], [2, 4, 3, 1, 3])]
+    assert {table.best(o, goal, weights, 0.5) for o in orders} == {1}

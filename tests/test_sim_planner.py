@@ -120,7 +120,7 @@ def test_a_bad_planner_block_is_one_line_and_exit_2(tmp_path, planner, word):
 
 @pytest.mark.parametrize("change, word", [
     ({"task": "corridor_following", "mode": "analytic"}, "task navigation"),
-    ({"intention": {"predictor": "bayes"}}, "one of them"),
+    ({"intention": {"predictor": "bayes", "planner": {"speed": 0.5}}}, "drop intention.planner"),
     ({"robot": {"model": "omnidirectional"}}, "unicycle"),
 ])
 def test_a_planner_block_where_it_cannot_be_is_refused(tmp_path, change, word):

@@ -8,7 +8,8 @@ tracking.
   interaction spaces as virtual obstacles (``social_maximum``), the static test (``walls``), and a
   branch's probability of success.
 * ``planner``: the tree grown with OMPL's control RRT (edges of ``motion``, nodes and the best
-  branch in ``tree``, an early bound in ``bound``), a :class:`planners.base.Planner`.
+  branch in ``tree``, an early bound in ``bound``, the rotate-translate-rotate seed chains through
+  a narrow way in, a door, in ``way_in``), a :class:`planners.base.Planner`.
 * ``tracking``: the Kanayama et al. 1991 law that turns the branch into references within the bounds.
 
 ``planner`` and ``tracking`` are imported from their modules (``planner`` needs OMPL).

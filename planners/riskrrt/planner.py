@@ -62,30 +62,9 @@ line to the goal at ``fan_at`` of the way, then to the goal (the tree alone find
 person rarely within a budget of ~1000 iterations; ``Cycle.chosen`` and ``bench/riskrrt.py`` say
 where the chosen branch ends).
 
-Rotate-translate-rotate chains (``rtr``). Where walls leave the goal only narrow approaches (a goal
-behind a door a little wider than the chair), the tree and the fan do not find the way in: their
-steering turns while it drives (v = speed cos e), which sweeps the footprint's front into the
-frame, and the in-place turn a differential drive makes there is only drawn by chance, from nodes
-that the nearest-neighbour search seldom extends. Each cycle the planner finds the lane along which
-the footprint, facing the goal, can slide straight into it from the robot's side (``_lane``): for
-``lane_directions`` bearings around the goal, how far back from it the footprint stays clear of the
-walls (every ``lane_step`` metres up to the reach); the lane that passes nearest the robot at a
-point in the robot's line of sight, and how far back from the goal that is; then the middle of the
-run of bearings whose lanes lead back at least as far (for a door, its axis: the run is symmetric
-about it). Along that lane, the via points that the footprint reaches straight from the robot
-(sampled every ``lane_step``) and where it can turn in place from the heading it arrives with to
-the lane's (every ``_TURN_CHECK`` rad), with the footprint grown by the widest margin of
-``_VIA_MARGINS`` that leaves some (so the turn keeps what clearance the room gives), are kept, at
-most ``rtr`` of them (the middle of the feasible ones first), and each gives a chain: turn in place
-toward the via point (braking first), drive to it arriving at rest, turn in place to face the goal,
-drive to the goal pursuing the lane's axis (the rotate-translate-rotate paths of differential
-drives). With a lane, a node's distance d in (J) of ``tree`` is the length of the way in
-(``_WayIn.distance``): straight to the goal from a pose on the lane facing it (or within the goal
-tolerance), else to the nearest via point and down the lane; the straight distance would prefer the
-dead end beside the door, nearer the goal through the wall, to the via point from which the chair
-can turn and enter. None of this is done where steering straight for the goal (the fan's chain
-without offset) meets no wall: without walls, or with a clear way; nor when no bearing is blocked
-or the run is the whole circle.
+Rotate-translate-rotate chains (``rtr``). Where walls leave the goal only a narrow approach lane,
+more seed chains turn in place, drive to a via point on the lane, turn to face the goal and drive in,
+and a node's distance to the goal in (J) follows that way in (``way_in``).
 
 The budget. OMPL's control RRT stops at the first state within the goal threshold: the threshold
 is negative (unreachable), so the tree grows for the whole budget (each round stops when
@@ -107,7 +86,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
@@ -117,7 +96,7 @@ from ompl import control as oc
 from ompl import util as ou
 
 from qpctl.references.sources import TimedPlan
-from qpctl.robots import Footprint, Limits, Unicycle
+from qpctl.robots import Limits, Unicycle
 
 from .bound import SuccessBound
 from .motion import Slot, SlotModel, steer
@@ -131,7 +110,8 @@ from .prediction import (
 )
 from .risk import RiskModel, node_risk, static_collision
 from .tree import Branch, Goal, NodeTable, Weights, capped, node_collision
-from .walls import as_segments, footprint_hits, segments_cross
+from .walls import as_segments
+from .way_in import WayIn, WayInTable, rtr_chain, way_in
 
 Array = NDArray[np.float64]
 
@@ -146,14 +126,6 @@ _TIME_TIE = 1e-3
 # symmetric scene) are equidistant from every sample, and OMPL's GNAT then returns whichever its
 # random pivots reach first (a different tree about one run in 20): the older node wins instead
 _ID_TIE = 1e-9
-_TURN_CHECK = 0.05  # rad between the in-place turn's poses checked when choosing rtr via points
-_RTR_ALIGNED = 0.02  # rad: an rtr turn ends with the point this close to dead ahead
-_RTR_REST = 0.02  # m/s and rad/s: ... and the chair this close to rest
-_RTR_ARRIVED = 0.01  # m: an rtr drive to a via point ends this close to it
-_LANE_LOOKAHEAD = 0.5  # m: the last drive of an rtr chain pursues the lane's axis this far ahead
-_VIA_MARGINS = tuple(np.round(np.arange(0.15, -0.001, -0.01), 3))  # m: clearances tried for the via points, widest first
-_LANE_ACROSS = 0.05  # m: a pose this close to the lane's axis ...
-_LANE_HEADING = 0.1  # rad: ... facing the goal this closely is on the lane
 
 
 def _wheelchair_limits() -> Limits:
@@ -185,8 +157,7 @@ class RiskRRTConfig:
     ``limits``: the velocity box and rate bounds; ``risk``: the footprint and the social spaces
     (a cost by default, module docstring); ``lookahead`` [s]: against short-sighted branches, ``discomfort``: how the
     social cost adds up along a branch (module docstring); ``rtr``: rotate-translate-rotate chains
-    at most, ``lane_directions``, ``lane_step`` [m]: how the approach lane is found (module
-    docstring)."""
+    at most, ``lane_directions``, ``lane_step`` [m]: how the approach lane is found (``way_in``)."""
 
     step: float = 0.3
     slots: int = 3
@@ -397,58 +368,6 @@ class _Sampler(ob.GoalSampleableRegion):
         return 1.0
 
 
-@dataclass(frozen=True)
-class _WayIn:
-    """The way into a goal that walls leave only a lane to (module docstring): the lane's
-    ``bearing`` from the goal and ``length``, the ``goal`` (2,) and the rtr chains' ``vias``."""
-
-    bearing: float
-    length: float
-    goal: Array
-    vias: tuple[tuple[float, float], ...]
-
-    def on_lane(self, poses: Array) -> NDArray[np.bool_]:
-        """(N,) poses (N, >= 3) on the lane facing the goal: they can drive straight in."""
-        u = np.array([math.cos(self.bearing), math.sin(self.bearing)])
-        rel = poses[:, :2] - self.goal
-        along = rel @ u
-        across = np.abs(rel[:, 0] * u[1] - rel[:, 1] * u[0])
-        heading = np.abs(np.remainder(poses[:, 2] - self.bearing, 2.0 * np.pi) - np.pi)  # from facing the goal
-        return (along >= 0.0) & (along <= self.length) & (across <= _LANE_ACROSS) & (heading <= _LANE_HEADING)
-
-    def ahead(self, pose: Slot, lookahead: float) -> tuple[float, float]:
-        """The point of the lane's axis ``lookahead`` metres nearer the goal than the pose's
-        projection on it (the goal itself at most): what the last drive pursues."""
-        ux, uy = math.cos(self.bearing), math.sin(self.bearing)
-        along = max((pose[0] - self.goal[0]) * ux + (pose[1] - self.goal[1]) * uy - lookahead, 0.0)
-        return float(self.goal[0] + along * ux), float(self.goal[1] + along * uy)
-
-    def distance(self, poses: Array, tolerance: float) -> Array:
-        """(N,) the length of the way in from each pose: straight to the goal from the lane (or within
-        ``tolerance`` of the goal), else to the nearest via point and from there to the goal."""
-        direct = np.hypot(*(poses[:, :2] - self.goal).T)
-        vias = np.asarray(self.vias, dtype=float).reshape(-1, 2)
-        through = np.min(np.hypot(*(poses[:, None, :2] - vias[None]).transpose(2, 0, 1))
-                         + np.hypot(*(vias - self.goal).T)[None, :], axis=1)
-        return np.where(self.on_lane(poses) | (direct <= tolerance), direct, np.maximum(through, direct))
-
-
-class _WayInTable(NodeTable):
-    """A node table whose (J) measures the distance to the goal along the way in (``_WayIn``)."""
-
-    def __init__(self, root: Slot, slots: int, accumulate: str, way: _WayIn) -> None:
-        super().__init__(root, slots, accumulate)
-        self.way = way
-
-    def costs(self, nodes, goal: Goal, weights: Weights) -> Array:
-        """(J) of ``tree`` with d the way in's length in place of the straight distance."""
-        ends = np.array([self.end(int(i)) for i in nodes], dtype=float).reshape(-1, 5)
-        d = np.hypot(ends[:, 0] - goal.position[0], ends[:, 1] - goal.position[1])
-        root = self.end(0)
-        d_ref = max(math.hypot(root[0] - goal.position[0], root[1] - goal.position[1]), goal.tolerance)
-        return super().costs(nodes, goal, weights) + (self.way.distance(ends, goal.tolerance) - d) / d_ref
-
-
 class RiskRRT:
     """The Risk-RRT planner (module docstring): a :class:`planners.base.Planner`.
 
@@ -537,9 +456,9 @@ class RiskRRT:
             return self._finish(table, 0, g, t_now, started, timing, reached=True, nodes=1, seeded=0, fanned=0,
                                 iterations=0)
         self._reset_tree(root, g)
-        way = self._way_in(root, g, scene.segments)
+        way = way_in(c, self.motion, self._window, root, g, scene.segments)
         if way is not None:
-            table = self._table = _WayInTable(root, c.slots, c.discomfort, way)
+            table = self._table = WayInTable(root, c.slots, c.discomfort, way)
 
         def evaluate() -> None:
             t = time.perf_counter()
@@ -585,9 +504,10 @@ class RiskRRT:
         self._setup.addStartState(self._scratch)
 
     def _seed(self, table: NodeTable, root: Slot, t_now: float, goal: Goal, evaluate,
-              way: _WayIn | None = None) -> dict[str, int]:
+              way: WayIn | None = None) -> dict[str, int]:
         """Add the seed chains (module docstring) as start states: the last branch replayed from
-        the root, the stop (brake, then stand until the horizon) and the fan; all evaluated in one
+        the root, the stop (brake, then stand until the horizon), the fan and the rtr chains
+        through the via points of ``way`` (``way_in``); all evaluated in one
         batch, each kept up to its first node below ``min_success`` or outside the window. Returns
         how many states of each kind were added; ``self._chain_of`` maps each chain's first node to
         its kind."""
@@ -599,7 +519,8 @@ class RiskRRT:
             chains.append(("last branch", self._replay(table, root, remaining)))
         chains.append(("stop", self._replay(table, root, [(0.0, 0.0)] * int(math.floor(c.horizon / c.step + 1e-9)))))
         chains += [("fan", self._fanned(table, root, goal, offset)) for offset in c.fan]
-        chains += [("rtr", self._rtr(table, root, goal, way, via)) for via in (way.vias if way is not None else ())]
+        vias = way.vias if way is not None else ()
+        chains += [("rtr", rtr_chain(c, self.motion, self._window, table, root, goal, way, via)) for via in vias]
         evaluate()
         added = {"last branch": 0, "stop": 0, "fan": 0, "rtr": 0}
         self._chain_of = {}
@@ -649,143 +570,6 @@ class RiskRRT:
             if arrived or not self._window.contains(state[0], state[1]):
                 break
         return chain
-
-    def _steering_blocked(self, root: Slot, goal: Goal, segments: Array) -> bool:
-        """Whether steering straight for the goal at full speed (the fan's chain without offset)
-        meets a wall before the goal, the horizon or the window's edge."""
-        c, top = self.config, float(self.config.limits.u_max[0])
-        gx, gy = float(goal.position[0]), float(goal.position[1])
-        state, t, poses = root, 0.0, []
-        while t + c.step <= c.horizon + 1e-9:
-            ends = self.motion.rollout(state, *steer(state, gx, gy, top, c.steer_gain), c.slots)
-            poses += [e[:3] for e in ends]
-            state, t = ends[-1], t + c.step
-            if (math.hypot(gx - state[0], gy - state[1]) <= goal.tolerance
-                    or not self._window.contains(state[0], state[1])):
-                break
-        return bool(footprint_hits(c.risk.footprint, np.array(poses), segments).any())
-
-    def _lane(self, root: Slot, goal: Goal, segments: Array) -> tuple[float, float] | None:
-        """The approach lane (module docstring) as (bearing from the goal, length); None without
-        walls, when the goal is open all round, or when the lane does not lead back past the
-        goal tolerance."""
-        c = self.config
-        if segments.shape[0] == 0:
-            return None
-        bearings = 2.0 * math.pi * np.arange(c.lane_directions) / c.lane_directions
-        r = np.arange(0.0, c.reach + 0.5 * c.lane_step, c.lane_step)
-        gx, gy = float(goal.position[0]), float(goal.position[1])
-        ux, uy = np.cos(bearings), np.sin(bearings)
-        poses = np.stack([gx + r[None, :] * ux[:, None], gy + r[None, :] * uy[:, None],
-                          np.broadcast_to(bearings[:, None] + math.pi, (bearings.size, r.size))], axis=-1)
-        hits = footprint_hits(c.risk.footprint, poses.reshape(-1, 3), segments).reshape(bearings.size, r.size)
-        if not hits.any():
-            return None
-        first = np.where(hits.any(axis=1), hits.argmax(axis=1), r.size)
-        length = np.where(first > 0, r[np.maximum(first - 1, 0)], -1.0)
-        # the lane that comes nearest the robot where it can see the robot, and how far back from the goal that is
-        along = np.clip((root[0] - gx) * ux + (root[1] - gy) * uy, 0.0, np.maximum(length, 0.0))
-        px, py = gx + along * ux, gy + along * uy
-        near = np.hypot(px - root[0], py - root[1])
-        seen = ~segments_cross(root[:2], np.column_stack([px, py]), segments)
-        if not np.any(seen & (length >= 0.0)):
-            return None
-        k0 = int(np.argmin(np.where(seen & (length >= 0.0), near, np.inf)))
-        depth = float(along[k0])
-        if depth <= goal.tolerance:
-            return None
-        run = _run_around(length >= depth - 1e-9, k0)
-        if run is None:
-            return None
-        k = (run[0] + run[1] // 2) % bearings.size  # the middle of the run of lanes that lead back as far
-        return float(bearings[k]), float(length[k])
-
-    def _way_in(self, root: Slot, goal: Goal, segments: Array) -> _WayIn | None:
-        """The lane and the via points of the rtr chains (module docstring): on the lane, those the
-        footprint reaches straight from the robot and where it can turn in place from the heading it
-        arrives with to the lane's; None without a lane, without a via point, or with the robot
-        already on the lane facing the goal."""
-        c = self.config
-        if c.rtr == 0 or segments.shape[0] == 0 or not self._steering_blocked(root, goal, segments):
-            return None
-        lane = self._lane(root, goal, segments)
-        if lane is None:
-            return None
-        bearing, length = lane
-        way = _WayIn(bearing, length, goal.position.copy(), ())
-        if way.on_lane(np.array([root[:3]]))[0]:
-            return None
-        step = c.lane_step
-        r = np.arange(goal.tolerance, length + 0.5 * step, step)
-        vx, vy = goal.position[0] + r * math.cos(bearing), goal.position[1] + r * math.sin(bearing)
-        gap = np.hypot(vx - root[0], vy - root[1])
-        arrive = np.where(gap > _RTR_ARRIVED, np.arctan2(vy - root[1], vx - root[0]), root[2])
-        sweep = np.remainder(bearing - arrive, 2.0 * math.pi) - math.pi  # the in-place turn to face the goal, signed
-        fraction = np.linspace(0.0, 1.0, int(math.ceil(np.max(np.abs(sweep)) / _TURN_CHECK)) + 1)
-        turns = arrive[:, None] + sweep[:, None] * fraction
-        turning = np.stack([np.broadcast_to(vx[:, None], turns.shape), np.broadcast_to(vy[:, None], turns.shape),
-                            turns], axis=-1)
-        f = np.linspace(0.0, 1.0, int(math.ceil(float(np.max(gap)) / step)) + 1)
-        driving = np.stack([root[0] + (vx - root[0])[:, None] * f, root[1] + (vy - root[1])[:, None] * f,
-                            np.broadcast_to(arrive[:, None], (r.size, f.size))], axis=-1)
-        for margin in _VIA_MARGINS:  # the widest clearance some via point keeps, down to contact
-            fp = _grown(c.risk.footprint, margin)
-            blocked = (footprint_hits(fp, turning.reshape(-1, 3), segments).reshape(turns.shape).any(axis=1)
-                       | footprint_hits(fp, driving.reshape(-1, 3), segments).reshape(r.size, f.size).any(axis=1))
-            free = np.flatnonzero(~blocked)
-            if free.size:
-                break
-        else:
-            return None
-        order = free[np.argsort(np.abs(free - 0.5 * (free[0] + free[-1])), kind="stable")][:c.rtr]
-        return replace(way, vias=tuple((float(vx[i]), float(vy[i])) for i in order))
-
-    def _rtr(self, table: NodeTable, root: Slot, goal: Goal, way: _WayIn, via: tuple[float, float]) -> list[int]:
-        """A rotate-translate-rotate chain through ``via`` (module docstring), until the goal, the
-        horizon or the window's edge; the last drive pursues the lane's axis (``_WayIn.ahead``)."""
-        c = self.config
-        chain, parent, state, t = [], 0, root, 0.0
-        for stop in (True, False):
-            for phase in ("turn", "drive"):
-                while t + c.step <= c.horizon + 1e-9:
-                    tx, ty = via if stop else way.ahead(state, _LANE_LOOKAHEAD)
-                    command = self._rtr_command(state, tx, ty, phase, stop)
-                    if command is None:
-                        break
-                    t += c.step
-                    ends = self.motion.rollout(state, command[0], command[1], c.slots)
-                    parent, state = table.add(parent, command, t, ends), ends[-1]
-                    chain.append(parent)
-                    if not self._window.contains(state[0], state[1]):
-                        return chain
-                    if math.hypot(goal.position[0] - state[0], goal.position[1] - state[1]) <= goal.tolerance:
-                        return chain
-        return chain
-
-    def _rtr_command(self, s: Slot, tx: float, ty: float, phase: str, stop: bool) -> tuple[float, float] | None:
-        """The edge command of an rtr chain's ``phase`` toward (tx, ty), None when the phase is
-        over: ``turn`` brakes and turns in place until the point is dead ahead (or, a via point,
-        reached already) and the chair at rest; ``drive`` steers toward it at full speed, or, when
-        it must ``stop`` there, at the speed from which the rate bound stops it at the point, until
-        it is within ``_RTR_ARRIVED`` or behind the axle."""
-        c, lim = self.config, self.config.limits
-        dx, dy = tx - s[0], ty - s[1]
-        d = math.hypot(dx, dy)
-        e = math.remainder(math.atan2(dy, dx) - s[2], 2.0 * math.pi)
-        if phase == "turn":
-            at_rest = abs(s[3]) <= _RTR_REST and abs(s[4]) <= _RTR_REST
-            if at_rest and (abs(e) <= _RTR_ALIGNED or (stop and d <= _RTR_ARRIVED)):
-                return None
-            # as fast as stopping on it at half the rate bound allows, and no more than covers it in a node step
-            return 0.0, math.copysign(min(math.sqrt(float(lim.du_max[1]) * abs(e)), abs(e) / c.step), e)
-        ahead = dx * math.cos(s[2]) + dy * math.sin(s[2])
-        if stop and (d <= _RTR_ARRIVED or ahead <= 0.0):
-            return None
-        speed = float(lim.u_max[0])
-        if stop:
-            gap = max(d - _RTR_ARRIVED, 0.0)
-            speed = min(speed, math.sqrt(float(lim.du_max[0]) * gap), gap / c.step)
-        return steer(s, tx, ty, speed, c.steer_gain)
 
     def _grow(self, table: NodeTable, started: float, budget: float, iterations: int | None, evaluate,
               timing: dict) -> int:
@@ -868,26 +652,6 @@ class RiskRRT:
             at_end = node_collision(hits.reshape(slots.shape[:2]).max(axis=1), at_end)
         discomfort = risk.discomfort if c.risk.social == "cost" else np.zeros(len(at_end))
         return capped(at_end, c.max_node_risk), discomfort
-
-
-def _grown(footprint: Footprint, margin: float) -> Footprint:
-    """The footprint grown by ``margin`` on every side (the reference point where it was)."""
-    return Footprint(footprint.length + 2.0 * margin, footprint.width + 2.0 * margin, footprint.axle_from_rear + margin)
-
-
-def _run_around(flags: NDArray[np.bool_], k: int) -> tuple[int, int] | None:
-    """The run of true entries of the circular array ``flags`` that contains entry ``k``, as
-    (first index, length); None when every entry is true (no run has a middle)."""
-    n = flags.size
-    if flags.all() or not flags[k]:
-        return None
-    lo = k
-    while flags[(lo - 1) % n]:
-        lo -= 1
-    hi = k
-    while flags[(hi + 1) % n]:
-        hi += 1
-    return lo % n, hi - lo + 1
 
 
 def _root(state: Any) -> Slot:

@@ -193,8 +193,11 @@ class NodeTable:
              lookahead: float | None = None) -> int:
         """The node of least (J) among ``nodes`` with S >= ``min_success`` and, with a
         ``lookahead``, at least that many seconds on or at the goal (module docstring); the root
-        when none is."""
-        alive = self._eligible(np.asarray(nodes, dtype=np.int64), goal, min_success, lookahead)
+        when none is. Among nodes of equal (J) the oldest wins, whatever the order of ``nodes``
+        (OMPL lists its tree in the order of its nearest-neighbour structure, whose pivots it
+        draws from a generator seeded by the clock; equal nodes are common: the rtr chains share
+        their first turn)."""
+        alive = self._eligible(np.unique(np.asarray(nodes, dtype=np.int64)), goal, min_success, lookahead)
         if alive.size == 0:
             return 0
         return int(alive[int(np.argmin(self.costs(alive, goal, weights)))])

@@ -12,19 +12,31 @@ from .odometry import Motion
 
 Array = NDArray[np.float64]
 
-OBSTACLE_CELL = 0.05  # m: the remembered points out of view keep one per cell of this side
+# m: the remembered points out of view keep one per cell of this side. The cell's diagonal (2.8 cm)
+# is below the wall barrier's d_safe (ControllerConfig.wall_safe, 5 cm), so the end of a wall out
+# of view (a door's frame beside the chair) stays under the barrier: with 5 cm cells the chair's
+# rear corner reached the frame (tests/test_navigation_walls.py)
+OBSTACLE_CELL = 0.02
+# m: remembered points this near the footprint stay, in view or not, until they are farther. A
+# laser gives no return off a surface it grazes: a door's frame seen edge-on by a laser passing
+# through the doorway vanishes from the scan just as the chair's side comes alongside it (the
+# chair then drove into the frame, scripts/eval_doors.py); a real laser also misses glass and
+# black surfaces. Farther points are the scan's to replace: the chair has time to see them again.
+NEAR_KEEP = 0.3
 
 
 class LaserMemory:
     """The laser has a blind rear sector, which the chair's back swings into when it turns in
-    place beside a wall. Within the field of view the scan replaces the memory; out of it, the
-    memory stays while within ``reach`` of the footprint. A tick without a scan (``obstacles``
-    None: the laser is slower than the control loop) leaves the memory as it is; a scan without
-    returns clears the view."""
+    place beside a wall. Within the field of view the scan replaces the memory, except within
+    ``NEAR_KEEP`` of the footprint; out of it, the memory stays while within ``reach`` of the
+    footprint. A tick without a scan (``obstacles`` None: the laser is slower than the control
+    loop) leaves the memory as it is; a scan without returns clears the view beyond
+    ``NEAR_KEEP``."""
 
     def __init__(self, laser: Mount, footprint: Footprint, reach: float) -> None:
         self.laser, self.footprint, self.reach = laser, footprint, reach
         self.points = np.zeros((0, 2))
+        self.scanned = False  # a scan has arrived: the points are what the laser says, even none
 
     @property
     def empty(self) -> bool:
@@ -36,10 +48,12 @@ class LaserMemory:
     def see(self, obs) -> None:
         if obs.obstacles is None:
             return
+        self.scanned = True
         laser, old = self.laser, self.points
         bearing = wrap_angle(np.arctan2(old[:, 1] - laser.w, old[:, 0] - laser.l) - laser.theta)
-        old = old[np.abs(bearing) > laser.fov / 2]
-        # out of view, one point per cell is memory enough and bounds it whatever the chair
+        near = disc_clearance(self.footprint, old, 0.0).d <= NEAR_KEEP
+        old = old[(np.abs(bearing) > laser.fov / 2) | near]
+        # out of view (or near), one point per cell is memory enough and bounds it whatever the chair
         # does: the one remembered longest (first in the memory), so that it moves on with
         # the chair's motion instead of being replaced, tick after tick, by the point that has
         # just left the view; thinned apart from the scan, whose points leave the view next tick

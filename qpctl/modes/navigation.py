@@ -23,7 +23,8 @@ from ..sharing.result import Shared
 from ..checks import finite
 from ..terms.base import levels
 from ..terms.people import INTIMATE_ZONE, people_rows
-from ..terms.walls import walls_seen
+from ..memory.laser import LaserMemory
+from ..terms.walls import walls_scanned, walls_seen
 from .base import ANY_ROBOT, QP, Mode
 
 class _Navigation:
@@ -88,19 +89,31 @@ class QPLinear(_Navigation):
 
 
 class Guideline(_Navigation):
-    """``qp``: barriers on what a base perceives (the corridor walls from the features when
-    they are seen, the intimate zone of each person the laser reports), then (7.7). A robot
-    without a footprint (an arm) has no such terms: (7.7) under level 0 alone."""
+    """``qp``: barriers on what a base perceives (the walls from the laser's returns, remembered
+    out of its view, once a scan has come; before that from the corridor features when they are
+    seen; the intimate zone of each person the laser reports), then (7.7). A robot without a
+    footprint (an arm) has no such terms: (7.7) under level 0 alone."""
+
+    def __init__(self, config, robot) -> None:
+        super().__init__(config, robot)
+        if self.bases:
+            self.laser = LaserMemory(config.group.laser, robot.body, config.group.social.obstacle_reach)
+            self.memories = (self.laser,)
+
+    def walls(self, tick):
+        c, body, planar = self.config, self.robot.body, tick.planar
+        if self.laser.scanned:
+            return walls_scanned(self.laser.points, body, c.group.social.obstacle_reach, c.wall_safe, c.wall_gamma,
+                                 planar)
+        return walls_seen(tick.obs.corridor, c.corridor_mount, body, c.corridor_assist.width, c.wall_safe,
+                          c.wall_gamma, planar)
 
     def share(self, tick, v_r, A, diag) -> Shared:
         c = self.config
         safety = []
         if self.bases:
             body, planar = self.robot.body, tick.planar
-            safety, _ = levels([
-                walls_seen(tick.obs.corridor, c.corridor_mount, body, c.corridor_assist.width, c.wall_safe,
-                           c.wall_gamma, planar),
-                people_rows(tick.people, body, c.wall_gamma, planar)])
+            safety, _ = levels([self.walls(tick), people_rows(tick.people, body, c.wall_gamma, planar)])
         result = guideline.qp_guideline(safety, [], tick.v_op, v_r, A, *tick.box, None, c.solver, self.qp.warm,
                                         tick.coupled)
         return Shared(self.qp.take(result, diag), A, None, result.levels, diag)
@@ -154,7 +167,7 @@ MODES = (
     Mode(TASK, "autonomous", _REF, (), "the reference alone", Autonomous, True, ANY_ROBOT),
     Mode(TASK, "analytic", _REF, (), "linear (7.7)", Linear, True, ANY_ROBOT),
     Mode(TASK, "analytic_uniform", _REF, (), "linear (7.7), alpha_v = alpha_omega", Uniform, True, ANY_ROBOT),
-    Mode(TASK, "qp", _REF, ("walls (features)", "people"), "chapter 8 order", Guideline, True, ANY_ROBOT),
+    Mode(TASK, "qp", _REF, ("walls (laser returns, remembered; features before a scan)", "people"), "chapter 8 order", Guideline, True, ANY_ROBOT),
     Mode(TASK, "qp_linear", _REF, (), "qp_linear (7.7)", QPLinear, True, ANY_ROBOT),
     Mode(TASK, "qp_mpc", _REF, ("walls (features)", "people"), "receding horizon (7.7)", RecedingNavigation, True),
     Mode(TASK, "policy_blend", "a reference with its goal's posterior margin", (),

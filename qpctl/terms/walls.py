@@ -1,11 +1,13 @@
-"""Barriers on the corridor walls: each footprint corner's clearance d with d_dot >= -gamma (d - d_safe)."""
+"""Barriers on the walls, d_dot >= -gamma (d - d_safe): from the corridor features (each footprint
+corner's clearance to two unbroken lines) or from the laser's returns (the walls as they are, a
+door's opening and its frame included)."""
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..clearance import WallClearance, wall_clearance, wall_clearance_at
+from ..clearance import WallClearance, nearest_obstacles, wall_clearance, wall_clearance_at
 from ..features.corridor import CorridorFeatures, usable
 from ..frames import UNICYCLE_PLANAR, Mount
 from ..robots import Footprint
@@ -32,3 +34,15 @@ def walls_seen(f: CorridorFeatures | None, mount: Mount, footprint: Footprint, w
     if not usable(f):
         return Rows(None, SAFETY)
     return wall_rows(wall_clearance(f, mount, footprint, width, planar), d_safe, gamma)
+
+
+def walls_scanned(points: Array, footprint: Footprint, reach: float, d_safe: float, gamma: float,
+                  planar: Array = UNICYCLE_PLANAR) -> Rows:
+    """From the laser's returns, seen or remembered (:class:`qpctl.memory.laser.LaserMemory`),
+    within ``reach`` of the footprint, the nearest in each sector of bearing
+    (:func:`qpctl.clearance.nearest_obstacles`). The features' walls have no doors: a barrier on
+    them holds the chair at a door's wall line, where the returns leave the opening free."""
+    _, near = nearest_obstacles(footprint, points, reach, planar=planar)
+    if not near.d.size:
+        return Rows(None, SAFETY)
+    return Rows(barrier_constraint("walls", near.d, near.grad, d_safe, gamma), SAFETY, float(np.min(near.d)))

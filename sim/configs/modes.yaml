@@ -116,7 +116,7 @@ navigation:
   qp:
     reference: observation or given source
     terms:
-    - walls (features)
+    - walls (laser returns, remembered; features before a scan)
     - people
     sharing: chapter 8 order
     robots: any
