@@ -115,19 +115,32 @@ def disc_clearance(footprint: Footprint, centres: ArrayLike, radii: ArrayLike,
     return DiscClearance(d, grad, normal)
 
 
+def footprint_distance(footprint: Footprint, points: ArrayLike) -> Array:
+    """(n,) signed distance of ``points`` (n, 2, robot frame) to the footprint rectangle,
+    negative inside: :func:`disc_clearance`'s d for discs of radius 0, without the rates (what a
+    memory of hundreds of laser returns needs every tick)."""
+    corners = footprint.corners()
+    lo, hi = corners.min(axis=0), corners.max(axis=0)
+    P = np.atleast_2d(np.asarray(points, dtype=float)).reshape(-1, 2)
+    out = np.maximum(np.maximum(lo - P, P - hi), 0.0)
+    depth = np.minimum(np.min(P - lo, axis=1), np.min(hi - P, axis=1))  # > 0 strictly inside
+    return np.where(depth > 0, -depth, np.hypot(out[:, 0], out[:, 1]))
+
+
 def nearest_obstacles(footprint: Footprint, points: ArrayLike, reach: float, sectors: int = 24,
-                      planar: Array = UNICYCLE_PLANAR) -> tuple[Array, DiscClearance]:
+                      planar: Array = UNICYCLE_PLANAR, distances: Array | None = None) -> tuple[Array, DiscClearance]:
     """The laser's obstacle points (n, 2) (robot frame) that a QP needs, and their clearances:
     those within ``reach`` of the footprint, and of them the nearest in each of ``sectors``
     equal sectors of bearing about the axle, nearest first. A wall gives hundreds of returns
-    whose rows all say the same; one per sector keeps the level small and its rows apart."""
+    whose rows all say the same; one per sector keeps the level small and its rows apart.
+    ``distances``: the points' :func:`footprint_distance`, when the caller has them."""
     P = np.atleast_2d(np.asarray(points, dtype=float)).reshape(-1, 2)
-    c = disc_clearance(footprint, P, 0.0, planar)
-    near = np.flatnonzero(c.d <= reach)
+    d = footprint_distance(footprint, P) if distances is None else np.asarray(distances, dtype=float)
+    near = np.flatnonzero(d <= reach)
     sector = np.floor((np.arctan2(P[near, 1], P[near, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
-    order = np.lexsort((c.d[near], sector))  # by sector, nearest first within each
+    order = np.lexsort((d[near], sector))  # by sector, nearest first within each
     first = np.ones(order.size, dtype=bool)
     first[1:] = sector[order][1:] != sector[order][:-1]
     keep = near[order[first]]
-    keep = keep[np.argsort(c.d[keep])]
-    return P[keep], DiscClearance(c.d[keep], c.grad[keep], c.normal[keep])
+    keep = keep[np.argsort(d[keep])]
+    return P[keep], disc_clearance(footprint, P[keep], 0.0, planar)

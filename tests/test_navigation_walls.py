@@ -155,3 +155,15 @@ def test_on_the_features_walls_alone_the_chair_stops_at_the_door_wall_line(door_
     run = simulate(setup, tamper=lambda k, obs: replace(obs, obstacles=None))
     assert not run.result["metrics"]["reached_goal"] and run.result["metrics"]["collisions"] == 0
     assert np.max(_beyond_wall_line(run.rows, setup)) < 0.0
+
+
+def test_the_footprint_distance_is_the_disc_clearance_of_radius_zero():
+    """What the laser memory keeps per point each tick is disc_clearance's d, inside the
+    footprint (negative), on its edges and outside, for any footprint."""
+    from qpctl.clearance import disc_clearance, footprint_distance
+
+    rng = np.random.default_rng(3)
+    for fp in (FOOTPRINT, Footprint(0.9, 0.6, 0.1), Footprint(2.0, 1.0, 1.5)):
+        corners = fp.corners()
+        P = np.vstack([rng.uniform(-3.0, 3.0, (500, 2)), corners, 0.5 * (corners + np.roll(corners, 1, axis=0))])
+        np.testing.assert_allclose(footprint_distance(fp, P), disc_clearance(fp, P, 0.0).d, rtol=0, atol=1e-15)

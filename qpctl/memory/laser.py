@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..clearance import disc_clearance
+from ..clearance import footprint_distance
 from ..frames import Mount, wrap_angle
 from ..robots import Footprint
 from .odometry import Motion
@@ -36,6 +36,7 @@ class LaserMemory:
     def __init__(self, laser: Mount, footprint: Footprint, reach: float) -> None:
         self.laser, self.footprint, self.reach = laser, footprint, reach
         self.points = np.zeros((0, 2))
+        self.distances: Array | None = None  # the points' footprint distances, until the chair moves
         self.scanned = False  # a scan has arrived: the points are what the laser says, even none
 
     @property
@@ -44,6 +45,7 @@ class LaserMemory:
 
     def carry(self, motion: Motion) -> None:
         self.points = motion.to_new_frame(self.points)
+        self.distances = None
 
     def see(self, obs) -> None:
         if obs.obstacles is None:
@@ -51,12 +53,16 @@ class LaserMemory:
         self.scanned = True
         laser, old = self.laser, self.points
         bearing = wrap_angle(np.arctan2(old[:, 1] - laser.w, old[:, 0] - laser.l) - laser.theta)
-        near = disc_clearance(self.footprint, old, 0.0).d <= NEAR_KEEP
-        old = old[(np.abs(bearing) > laser.fov / 2) | near]
+        d_old = footprint_distance(self.footprint, old)
+        kept = (np.abs(bearing) > laser.fov / 2) | (d_old <= NEAR_KEEP)
+        old, d_old = old[kept], d_old[kept]
         # out of view (or near), one point per cell is memory enough and bounds it whatever the chair
         # does: the one remembered longest (first in the memory), so that it moves on with
         # the chair's motion instead of being replaced, tick after tick, by the point that has
         # just left the view; thinned apart from the scan, whose points leave the view next tick
         _, first = np.unique(np.floor(old / OBSTACLE_CELL), axis=0, return_index=True)
-        points = np.vstack([old[np.sort(first)], np.asarray(obs.obstacles, dtype=float).reshape(-1, 2)])
-        self.points = points[disc_clearance(self.footprint, points, 0.0).d <= self.reach]
+        scan = np.asarray(obs.obstacles, dtype=float).reshape(-1, 2)
+        points = np.vstack([old[np.sort(first)], scan])
+        d = np.concatenate([d_old[np.sort(first)], footprint_distance(self.footprint, scan)])
+        within = d <= self.reach
+        self.points, self.distances = points[within], d[within]

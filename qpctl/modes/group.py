@@ -72,7 +72,7 @@ class Guideline(_Group):
             o_space = disc_clearance(footprint, to_robot_frame(g.laser, f.o_center), f.o_radius)
             o_vel = to_robot_frame(g.laser, f.velocity) - to_robot_frame(g.laser, (0.0, 0.0))
         p_vel = None if people is None else tick.people[:, 2:4]
-        _, walls = nearest_obstacles(footprint, self.laser.points, g.social.obstacle_reach)
+        _, walls = nearest_obstacles(footprint, self.laser.points, g.social.obstacle_reach, distances=self.laser.distances)
         rows = [obstacle_rows(walls, g.social), intimate_rows(people, p_vel, g.social),
                 o_space_rows(o_space, o_vel, g.social)]
         result = solve_hqp(group_levels(u_r, rows), *tick.box, self.config.solver, warm=self.qp.warm,

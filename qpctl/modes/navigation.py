@@ -104,7 +104,7 @@ class Guideline(_Navigation):
         c, body, planar = self.config, self.robot.body, tick.planar
         if self.laser.scanned:
             return walls_scanned(self.laser.points, body, c.group.social.obstacle_reach, c.wall_safe, c.wall_gamma,
-                                 planar)
+                                 planar, self.laser.distances)
         return walls_seen(tick.obs.corridor, c.corridor_mount, body, c.corridor_assist.width, c.wall_safe,
                           c.wall_gamma, planar)
 
@@ -167,7 +167,8 @@ MODES = (
     Mode(TASK, "autonomous", _REF, (), "the reference alone", Autonomous, True, ANY_ROBOT),
     Mode(TASK, "analytic", _REF, (), "linear (7.7)", Linear, True, ANY_ROBOT),
     Mode(TASK, "analytic_uniform", _REF, (), "linear (7.7), alpha_v = alpha_omega", Uniform, True, ANY_ROBOT),
-    Mode(TASK, "qp", _REF, ("walls (laser returns, remembered; features before a scan)", "people"), "chapter 8 order", Guideline, True, ANY_ROBOT),
+    Mode(TASK, "qp", _REF, ("walls (laser returns, remembered; features before a scan)", "people"),
+         "chapter 8 order", Guideline, True, ANY_ROBOT),
     Mode(TASK, "qp_linear", _REF, (), "qp_linear (7.7)", QPLinear, True, ANY_ROBOT),
     Mode(TASK, "qp_mpc", _REF, ("walls (features)", "people"), "receding horizon (7.7)", RecedingNavigation, True),
     Mode(TASK, "policy_blend", "a reference with its goal's posterior margin", (),

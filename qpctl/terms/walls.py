@@ -37,12 +37,13 @@ def walls_seen(f: CorridorFeatures | None, mount: Mount, footprint: Footprint, w
 
 
 def walls_scanned(points: Array, footprint: Footprint, reach: float, d_safe: float, gamma: float,
-                  planar: Array = UNICYCLE_PLANAR) -> Rows:
+                  planar: Array = UNICYCLE_PLANAR, distances: Array | None = None) -> Rows:
     """From the laser's returns, seen or remembered (:class:`qpctl.memory.laser.LaserMemory`),
     within ``reach`` of the footprint, the nearest in each sector of bearing
     (:func:`qpctl.clearance.nearest_obstacles`). The features' walls have no doors: a barrier on
-    them holds the chair at a door's wall line, where the returns leave the opening free."""
-    _, near = nearest_obstacles(footprint, points, reach, planar=planar)
+    them holds the chair at a door's wall line, where the returns leave the opening free.
+    ``distances``: the points' footprint distances when the memory has them this tick."""
+    _, near = nearest_obstacles(footprint, points, reach, planar=planar, distances=distances)
     if not near.d.size:
         return Rows(None, SAFETY)
     return Rows(barrier_constraint("walls", near.d, near.grad, d_safe, gamma), SAFETY, float(np.min(near.d)))
