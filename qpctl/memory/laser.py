@@ -60,7 +60,9 @@ class LaserMemory:
         # does: the one remembered longest (first in the memory), so that it moves on with
         # the chair's motion instead of being replaced, tick after tick, by the point that has
         # just left the view; thinned apart from the scan, whose points leave the view next tick
-        _, first = np.unique(np.floor(old / OBSTACLE_CELL), axis=0, return_index=True)
+        cells = np.floor(old / OBSTACLE_CELL).astype(np.int64)
+        # one integer per cell (the points lie within metres: |cell| < 2^31), far faster than rows
+        _, first = np.unique(cells[:, 0] * 2**32 + cells[:, 1], return_index=True)
         scan = np.asarray(obs.obstacles, dtype=float).reshape(-1, 2)
         points = np.vstack([old[np.sort(first)], scan])
         d = np.concatenate([d_old[np.sort(first)], footprint_distance(self.footprint, scan)])
