@@ -119,6 +119,8 @@ class SharedController:
             return "missing_robot_state"  # its level 0 (joint, steering limits) depends on it
         if obs.state is not None and np.shape(obs.state) != (self.robot.state_size,):
             return "bad_robot_state"
+        if isinstance(obs.joystick_t, bool) or not isinstance(obs.joystick_t, Real):
+            return "bad_joystick_stamp"  # not a number at all (None, a string, an array)
         if not finite(obs.t, obs.v_op, obs.joystick_t, obs.v_f, obs.v_r, obs.confidence, obs.people, obs.obstacles,
                       obs.state):
             return "non_finite_input"
@@ -137,7 +139,8 @@ class SharedController:
         """The source's reference when it can be trusted now, else None with a fault: none at
         all (``no_robot_command``), too old or not finite (:func:`qpctl.references.trusted`),
         or a source that failed (``reference_failed:<error>``). The mode then leaves the user
-        in control (A = 0), under its barriers."""
+        in control (A = 0), under its barriers. A reference without the distance to danger that
+        weighs it is the safe command (``missing_danger_distance``)."""
         try:
             ref = self.source(tick)
         except Exception as exc:  # a plugged-in source must not stop the loop
@@ -148,7 +151,9 @@ class SharedController:
             return None
         fault = trusted(ref, tick.t, self.robot.m)
         if fault is None and self.mode.external and tick.obs.danger_distance is None:
-            fault = "missing_danger_distance"  # (7.8) cannot weigh the reference without it: untrusted
+            # (7.8) cannot weigh the reference without it: an integration error, not a lapse of
+            # the source, so the safe command rather than the user alone
+            raise Unsafe("missing_danger_distance")
         if fault:
             tick.faults.append(fault)
             return None

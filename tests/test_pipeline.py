@@ -146,13 +146,23 @@ def test_fix_a_negative_or_nan_distance_to_danger_gives_the_safe_command(d):
     assert cmd.faults == ("bad_danger_distance",) and np.array_equal(cmd.u, np.zeros(2))
 
 
-def test_fix_a_reference_without_its_distance_to_danger_is_named():
-    """Like a stale one, a reference (7.8) cannot weigh is not used: the user drives alone,
-    whichever source gave it (the observation here, a plugged-in one below)."""
-    cmd = nav().step(obs(0.0, v_r=np.zeros(2)))
-    alone = SharedController(ControllerConfig(task="navigation", mode="none")).step(obs(0.0))
+def test_fix_a_reference_without_its_distance_to_danger_gives_the_safe_command():
+    """A reference (7.8) cannot weigh is an integration error: the safe command (a deceleration
+    within the rate bounds), whichever source gave it (the observation here, a plugged-in one
+    below), not the user's command."""
+    ctrl = nav()
+    moving = ctrl.step(obs(0.0, v_r=np.array([0.2, 0.0]), danger_distance=5.0))
+    cmd = ctrl.step(obs(0.05, v_r=np.array([0.2, 0.0])))
     assert cmd.faults == ("missing_danger_distance",)
-    np.testing.assert_array_equal(cmd.u, alone.u)
+    du = ctrl.robot.limits.du_max * 0.05
+    assert moving.u[0] > 0 and 0 <= cmd.u[0] < moving.u[0]  # it slows down ...
+    assert np.all(np.abs(cmd.u - moving.u) <= du + 1e-12)  # ... within the rate bounds
+
+
+def test_fix_a_joystick_stamp_that_is_not_a_number_is_named():
+    for stamp in (None, "x", [0.0]):
+        cmd = nav().step(obs(0.0, v_r=np.zeros(2), danger_distance=1.0, joystick_t=stamp))
+        assert cmd.faults == ("bad_joystick_stamp",) and np.array_equal(cmd.u, np.zeros(2))
 
 
 def test_phi_d_star_has_one_definition():
