@@ -89,7 +89,7 @@ class People:
 def replay_people(run: Run) -> People | None:
     """The people of ``run`` (None for a run without people), stepped as the runner steps them."""
     setup, r = run.setup, run.rows
-    if setup.laser is None:
+    if not setup.people:
         return None
     scn = setup.scenario
     crowd = Crowd.from_spec([p.model_dump() for p in scn.world.people], [g.model_dump() for g in scn.world.groups])

@@ -192,6 +192,17 @@ def test_replayed_people_are_where_the_runner_had_them(tmp_path):
         assert d == pytest.approx(r["people_distance"][i], abs=1e-9)
 
 
+def test_a_run_without_people_draws_none():
+    """Every navigation run has a laser (its walls barrier): that is no reason to draw people."""
+    from sim.config import Scenario, load_scenario, validate
+    from sim.report import replay_people
+    from sim.runner import prepare, simulate
+
+    scn, base = load_scenario("door_riskrrt")
+    setup = prepare(validate(Scenario, {**scn.model_dump(mode="json"), "planner": None, "duration": 1.0}, "s"), base)
+    assert setup.laser is not None and replay_people(simulate(setup)) is None
+
+
 # -- asc compare -------------------------------------------------------------------------------
 def test_compare_names_its_aggregates(tmp_path, figures):
     path = short_copy(tmp_path, "assisted_corridor_drift", 2.0)
