@@ -64,7 +64,8 @@ class LaserMemory:
         # one integer per cell (the points lie within metres: |cell| < 2^31), far faster than rows
         _, first = np.unique(cells[:, 0] * 2**32 + cells[:, 1], return_index=True)
         scan = np.asarray(obs.obstacles, dtype=float).reshape(-1, 2)
-        points = np.vstack([old[np.sort(first)], scan])
-        d = np.concatenate([d_old[np.sort(first)], footprint_distance(self.footprint, scan)])
+        first = np.sort(first)
+        points = np.vstack([old[first], scan])
+        d = np.concatenate([d_old[first], footprint_distance(self.footprint, scan)])
         within = d <= self.reach
         self.points, self.distances = points[within], d[within]
