@@ -2,9 +2,9 @@
 git revision (checked out into a temporary worktree) and by the working tree; the largest
 difference per trajectory column. One JSON object.
 
-    OPENBLAS_NUM_THREADS=1 python scripts/compare_trajectories.py [REV] [--modes qp,qp_mpc] [--tol 1e-9]
+    OPENBLAS_NUM_THREADS=1 python scripts/compare_trajectories.py [REV] [--modes qp,qp_mpc] [--only group_] [--tol 1e-9]
 
-REV defaults to HEAD. Timing columns (``*_us``) are not compared. A run whose columns differ
+REV defaults to HEAD; ``--only`` keeps the scenarios whose name contains it. Timing columns (``*_us``) are not compared. A run whose columns differ
 by more than ``--tol`` is listed under ``changed`` with its worst columns.
 """
 
@@ -68,13 +68,14 @@ def main() -> None:
     rev = positional[0] if positional else "HEAD"
     modes = set(_arg("--modes", "").split(",")) - {""}
     tol = float(_arg("--tol", "1e-9"))
+    only = _arg("--only", "")
     with tempfile.TemporaryDirectory() as tmp:
         old = Path(tmp) / "old"
         subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", str(old), rev], check=True,
                        capture_output=True)
         try:
             runs, changed, failed = 0, [], []
-            for scn in sorted((REPO / "configs" / "scenarios").glob("*.yaml")):
+            for scn in sorted(s for s in (REPO / "configs" / "scenarios").glob("*.yaml") if only in s.stem):
                 task = yaml.safe_load(scn.read_text()).get("task", "corridor_following")
                 for mode in TASK_MODES[task]:
                     if modes and mode not in modes:

@@ -9,14 +9,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..clearance import disc_clearance, nearest_obstacles
+from ..clearance import disc_clearance
 from ..features.group import to_robot_frame
 from ..hqp import solve_hqp
 from ..laws import reactive_speed_scale
 from ..memory.laser import LaserMemory
 from ..references.servo import GroupServo
 from ..sharing.result import Shared
-from ..terms.group import group_levels, intimate_rows, o_space_rows, obstacle_rows
+from ..terms.group import group_levels, intimate_rows, o_space_rows
+from ..terms.walls import walls_scanned
 from .base import QP, Mode
 
 ZERO = np.zeros(2)
@@ -72,8 +73,9 @@ class Guideline(_Group):
             o_space = disc_clearance(footprint, to_robot_frame(g.laser, f.o_center), f.o_radius)
             o_vel = to_robot_frame(g.laser, f.velocity) - to_robot_frame(g.laser, (0.0, 0.0))
         p_vel = None if people is None else tick.people[:, 2:4]
-        _, walls = nearest_obstacles(footprint, self.laser.points, g.social.obstacle_reach, distances=self.laser.distances)
-        rows = [obstacle_rows(walls, g.social), intimate_rows(people, p_vel, g.social),
+        walls = walls_scanned(self.laser.points, footprint, g.social.obstacle_reach, g.social.obstacle, g.social.gamma,
+                              tick.planar, self.laser.distances, name="obstacles")
+        rows = [walls, intimate_rows(people, p_vel, g.social),
                 o_space_rows(o_space, o_vel, g.social)]
         result = solve_hqp(group_levels(u_r, rows), *tick.box, self.config.solver, warm=self.qp.warm,
                            coupled=tick.coupled)

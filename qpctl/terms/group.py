@@ -1,6 +1,6 @@
-"""The group-joining task's rows (6.4-6.5, the ``qp`` mode of chapter 6): barriers on the laser's
-obstacle points, on people's intimate zones and on the group's O-space, each a term at the safety
-level, and the orbit law's command tracked below them.
+"""The group-joining task's rows (6.4-6.5, the ``qp`` mode of chapter 6): barriers on people's
+intimate zones and on the group's O-space, each a term at the safety level, and the orbit law's
+command tracked below them (the laser's obstacle points are :func:`qpctl.terms.walls.walls_scanned`).
 
 Each barrier keeps d_dot >= -gamma (d - d_safe) for a disc moving in the robot frame
 (:func:`social_constraint`): a person walking toward the chair, or a group drifting, tightens it.
@@ -31,12 +31,6 @@ def _disc_rows(name: str, c: DiscClearance | None, velocities: Array | None, d_s
         return Rows(None, SAFETY)
     vel = np.zeros((c.d.size, 2)) if velocities is None else np.reshape(velocities, (c.d.size, 2))
     return Rows(social_constraint(name, c, vel, d_safe, gamma), SAFETY, float(np.min(c.d)))
-
-
-def obstacle_rows(obstacles: DiscClearance | None, params: SocialConstraintParams) -> Rows:
-    """The laser's obstacle points (walls, remembered once out of view), standing still,
-    ``params.obstacle`` away from the footprint."""
-    return _disc_rows("obstacles", obstacles, None, params.obstacle, params.gamma)
 
 
 def intimate_rows(people: DiscClearance | None, velocities: Array | None, params: SocialConstraintParams) -> Rows:

@@ -1,6 +1,7 @@
 """Barriers on the walls, d_dot >= -gamma (d - d_safe): from the corridor features (each footprint
 corner's clearance to two unbroken lines) or from the laser's returns (the walls as they are, a
-door's opening and its frame included)."""
+door's opening and its frame included; the one barrier on returns, for every task that has a
+laser)."""
 
 from __future__ import annotations
 
@@ -37,13 +38,14 @@ def walls_seen(f: CorridorFeatures | None, mount: Mount, footprint: Footprint, w
 
 
 def walls_scanned(points: Array, footprint: Footprint, reach: float, d_safe: float, gamma: float,
-                  planar: Array = UNICYCLE_PLANAR, distances: Array | None = None) -> Rows:
+                  planar: Array = UNICYCLE_PLANAR, distances: Array | None = None, name: str = "walls") -> Rows:
     """From the laser's returns, seen or remembered (:class:`qpctl.memory.laser.LaserMemory`),
     within ``reach`` of the footprint, the nearest in each sector of bearing
     (:func:`qpctl.clearance.nearest_obstacles`). The features' walls have no doors: a barrier on
     them holds the chair at a door's wall line, where the returns leave the opening free.
-    ``distances``: the points' footprint distances when the memory has them this tick."""
+    ``distances``: the points' footprint distances when the memory has them this tick; ``name``
+    the task's (group joining calls the returns its obstacles)."""
     _, near = nearest_obstacles(footprint, points, reach, planar=planar, distances=distances)
     if not near.d.size:
         return Rows(None, SAFETY)
-    return Rows(barrier_constraint("walls", near.d, near.grad, d_safe, gamma), SAFETY, float(np.min(near.d)))
+    return Rows(barrier_constraint(name, near.d, near.grad, d_safe, gamma), SAFETY, float(np.min(near.d)))
