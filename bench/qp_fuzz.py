@@ -9,8 +9,8 @@ levels of equality rows, interval rows or both, full or deficient rank, levels s
 four orders of magnitude, boxes far (inactive) or tight (active). Where every row is an
 equality and the box is far (and does not bind it), the reference is the closed-form
 elimination optimum; elsewhere
-an independent cascade holding levels by elimination with other solvers (proxqp, and
-clarabel where proxqp refuses a level). ``wrong`` counts results marked optimal that are
+an independent cascade holding levels by elimination with other solvers (proxqp, then
+clarabel, then daqp where the one before refuses a level; ``references`` counts each). ``wrong`` counts results marked optimal that are
 lexicographically worse than the reference (``first_worse_level``: at a level, by more than
 1e-6 of the residual plus 1e-9 of the level's scale s = sqrt(sum rho |a|^2) max(1, |u|), the
 reference not worse above by more than rounding, read from the exact difference of the
@@ -42,19 +42,26 @@ from hqp_reference import (  # noqa: E402
 from qpctl.hqp import DEFAULT_SOLVER, SOLVERS, solve_hqp  # noqa: E402
 from qpctl.task import track  # noqa: E402
 
-def judge(levels, lo, hi, kind, rng):
-    """The reference's residuals and scales for one case, or None when the reference fails."""
+# the cascade's solvers in order, the next where one refuses a level (at the reference's 1e-12
+# tolerances proxqp stops at its iteration limit and clarabel at "almost solved" on about 4 % of
+# the cases); none is the default solver, so every reference is independent of it
+REFERENCE_SOLVERS = ("proxqp", "clarabel", "daqp")
+
+
+def judge(levels, lo, hi, kind):
+    """(residuals, scales, u, who) of the reference for one case, or None when it fails."""
     u, res = elimination_optimum(levels, lo.size) if kind == "equality_free" else (None, None)
+    who = "elimination"
     if u is None or np.any(u < lo) or np.any(u > hi):  # (a far box can still bind a huge optimum)
-        for solver in ("proxqp", "clarabel"):  # the second where the first refuses a level
+        for who in REFERENCE_SOLVERS:
             try:
-                u, res = reference_cascade(levels, lo, hi, solver)
+                u, res = reference_cascade(levels, lo, hi, who)
                 break
             except RuntimeError:
                 continue
         else:
             return None
-    return res, [level_scale(lv, u) for lv in levels], u
+    return res, [level_scale(lv, u) for lv in levels], u, who
 
 
 def properties(r, levels, lo, hi, rng, bad):
@@ -80,15 +87,18 @@ def main() -> None:
                  "fallbacks": 0} for k in keys}
     bad = {"level0": 0, "user_full_control": 0, "determinism": 0, "reference_failed": 0}
     kinds = {"equality_free": 0, "general": 0}
+    references: dict[str, int] = {}
+    wrong_cases: list[int] = []  # the default's wrong cases, to replay one: random_case after i draws
     t0 = time.perf_counter()
     for i in range(n):
         levels, lo, hi, kind = random_case(rng)
-        ref = judge(levels, lo, hi, kind, rng)
+        ref = judge(levels, lo, hi, kind)
         if ref is None:
             bad["reference_failed"] += 1
             continue
         kinds[kind] += 1
-        res, scales, u_ref = ref
+        res, scales, u_ref, who = ref
+        references[who] = references.get(who, 0) + 1
         for key in keys:
             if key in SOLVERS and i >= others:
                 continue
@@ -101,12 +111,16 @@ def main() -> None:
                 c["not_optimal"] += 1
             else:
                 got = [lv.residual for lv in r.levels]
-                c["wrong"] += first_worse_level(levels, r.u, u_ref, scales) is not None
+                wrong = first_worse_level(levels, r.u, u_ref, scales) is not None
+                c["wrong"] += wrong
+                if wrong and "+" in key:
+                    wrong_cases.append(i)
                 c["wrong_at_1e-6_of_scale"] += first_worse_level(levels, r.u, u_ref, scales, rtol=0.0, atol=1e-6) is not None
                 c["wrong_residual_form"] += lexicographically_worse(got, res, scales) is not None
             if "+" in key and i % 10 == 0:
                 properties(r, levels, lo, hi, prop_rng, bad)
-    print(json.dumps({"benchmark": "qp_fuzz", "cases": n, "kinds": kinds, "per_solver": count, "violations": bad,
+    print(json.dumps({"benchmark": "qp_fuzz", "cases": n, "kinds": kinds, "references": references, "per_solver": count, "violations": bad,
+                      "default_wrong_cases": wrong_cases[:100],
                       "seconds": round(time.perf_counter() - t0, 1)}))
 
 
