@@ -70,6 +70,7 @@ def _fmt(v) -> str:
 SENT, USER = "tab:blue", "tab:orange"  # the command sent, the user's command
 WALL, PERSON, OSPACE, MEETING, GOAL = "k", "tab:purple", "tab:green", "tab:red", "tab:red"
 PREDICTED = "tab:olive"  # the predicted short-term goals and their confidence P_g
+DANGER = "0.5"  # the distances d_A min and max of (7.8)
 TIME_PANEL = 1.6  # in, the height of each time panel
 WALL_NEAR = 3.0  # m: a group run's figure shows the wall clearance when it comes this close
 FIG_WIDTH = 9.0  # in
@@ -194,9 +195,11 @@ def _draw_map(a, run: Run, paths: dict[str, Run], people: People | None, lo: np.
     a.set_ylim(lo[1], hi[1])
     a.set_aspect("equal", adjustable="box")
     a.xaxis.set_major_locator(MaxNLocator(nbins=12, steps=[1, 2, 5, 10]))
-    if people is None and not setup.scenario.world.walls:
-        # a corridor's map is too flat for more than its walls and centre line
-        half = setup.world.width / 2
+    half = setup.world.width / 2
+    inside = max(hi[1], -lo[1]) - 1.0 <= half + 1e-9  # every point drawn (_extent: 1 m around) between the walls
+    if people is None and not setup.scenario.world.walls and inside:
+        # a corridor's map is too flat for more than its walls and centre line; one whose path
+        # or goal leaves by a door gets the usual ticks
         a.set_yticks([-half, 0.0, half])
     else:
         a.yaxis.set_major_locator(MaxNLocator(nbins=8, steps=[1, 2, 5, 10]))
@@ -223,6 +226,17 @@ def _draw_predictions(a, r) -> None:
 def _legend(a) -> None:
     """A legend outside the axes, on the right, where it hides no curve."""
     a.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=7, frameon=False)
+
+
+def _danger_band(a, d_min: float, d_max: float) -> None:
+    """The interval [d_A min, d_A max] of (7.8), over which the assistance falls from 1 to 0: a
+    grey band between dash-dotted edges, named in the legend. (A label at each edge collided
+    with the other, with the curves or with the axes' top as each run's clearances set the
+    scale.)"""
+    from matplotlib.colors import to_rgba
+
+    a.axhspan(d_min, d_max, fc=to_rgba(DANGER, 0.15), ec=DANGER, lw=0.8, ls="-.",
+              label=f"d_A min to max: {d_min:g} to {d_max:g} m")
 
 
 def _panels(run: Run) -> list[tuple[str, list[tuple[str, str, dict]]]]:
@@ -286,10 +300,7 @@ def plot(run: Run, out: Path) -> Path:
         for col, name, style in cols:
             a.plot(t, r[col], label=name, **{"lw": 1.1, **style})
         if label == "clearance [m]" and setup.scenario.task == "navigation":
-            c = setup.controller
-            for d, name in ((c.danger_min, "d_A min"), (c.danger_max, "d_A max")):
-                a.axhline(d, color="0.5", lw=0.8, ls="-.")
-                a.annotate(name, (t[-1], d), fontsize=7, ha="right", va="bottom", color="0.4")
+            _danger_band(a, setup.controller.danger_min, setup.controller.danger_max)
         a.set_ylabel(label, fontsize=8)
         a.set_xlabel("t [s]", fontsize=8)
         a.set_xlim(0.0, float(t[-1]) if t[-1] > 0 else 1.0)

@@ -124,6 +124,8 @@ def check_axes(fig, n_maps: int = 1) -> None:
     assert the_map.get_xlabel() == "x [m]" and the_map.get_ylabel() == "y [m]"
     assert all(a.get_xlabel() == "t [s]" for a in panels)
     assert len({a.get_xlim() for a in panels}) == 1  # one time axis
+    shared = panels[0].get_shared_x_axes()
+    assert all(shared.joined(panels[0], a) for a in panels) and not shared.joined(panels[0], the_map)
 
 
 def test_run_figure_axes(tmp_path, figures):
@@ -140,6 +142,10 @@ def test_run_figure_axes(tmp_path, figures):
         assert user.get_color() != sent.get_color() and user.get_linestyle() != sent.get_linestyle()
     assert [ln.get_color() for ln in v.get_lines()] == [ln.get_color() for ln in omega.get_lines()]
     assert any(ln.get_label() == "goal" for ln in fig.axes[0].get_lines())
+    clearance = next(a for a in fig.axes if a.get_ylabel() == "clearance [m]")
+    c = run.setup.controller  # d_A min and max of (7.8), named in the legend where no curve hides them
+    named = " ".join(t.get_text() for t in clearance.get_legend().get_texts())
+    assert f"{c.danger_min:g} to {c.danger_max:g} m" in named
 
 
 def test_intention_figure_draws_the_predicted_goals_and_p_g(tmp_path, figures):
@@ -230,3 +236,103 @@ def test_compare_no_figure(tmp_path):
     res = invoke("compare", path, "--modes", "none", "--out", tmp_path, "--no-figure")
     assert res.exit_code == 0, res.output
     assert (tmp_path / "compare.json").exists() and not (tmp_path / "comparison.png").exists()
+
+
+# -- figures a user can read: no text on another --------------------------------------------
+# a short run of each task, in two of its modes (the comparison figure draws both)
+FIGURE_RUNS = {"assisted_corridor_drift": ("analytic", "qp"), "doorway_4_2_3_case1": ("analytic", "qp"),
+               "navigation_weak_right": ("analytic", "none"), "door_riskrrt": ("qp", "autonomous"),
+               "intent_hallway": ("analytic", "qp"), "group_walkers": ("qp", "autonomous")}
+
+
+@pytest.fixture(scope="module")
+def mode_runs():
+    from sim.config import Scenario, load_scenario, validate
+    from sim.runner import prepare, simulate
+
+    out = {}
+    for name, modes in FIGURE_RUNS.items():
+        scn, base = load_scenario(name)
+        scn = validate(Scenario, {**scn.model_dump(mode="json"), "duration": 2.0}, name)
+        out[name] = {m: simulate(prepare(scn, base, m, 0)) for m in modes}
+    return out
+
+
+def test_the_overlap_check_finds_texts_on_texts_and_on_legends():
+    """The check on a figure drawn to overlap: two annotations on one point, a figure text over a
+    legend; and not a legend's texts on their own box, nor texts apart."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from figure_text import drawn_items, outside, overlaps
+
+    fig = Figure(figsize=(4, 3))
+    a = fig.add_subplot()
+    a.plot([0, 1], [0, 1], label="a line")
+    a.plot([0, 1], [1, 0], label="another line")
+    legend = a.legend(loc="upper left")
+    a.annotate("one", (0.5, 0.5))
+    a.annotate("two", (0.5, 0.5))
+    a.annotate("apart", (0.9, 0.1))
+    FigureCanvasAgg(fig).draw()  # where the legend is, in figure pixels
+    box = legend.get_window_extent()
+    fig.text(box.x1 - 5, box.y0 + 5, "on the legend", transform=None)
+    fig.text(1.01, 0.5, "cut off")
+    items = drawn_items(fig)
+    found = overlaps(items)
+    assert any("'one'" in f and "'two'" in f for f in found)
+    assert any("'on the legend'" in f and "legend box" in f for f in found)
+    assert not any("'apart'" in f for f in found)
+    assert not any("'a line'" in f and "legend box" in f for f in found)
+    assert outside(fig, items) == ["figure text 'cut off' leaves the figure"]
+
+
+def check_text(fig) -> None:
+    """No text of ``fig`` on another or on another axes' legend, none cut off by the figure's
+    edge, and the map drawn at equal aspect (metres per pixel the same in x and y)."""
+    from figure_text import drawn_items, outside, overlaps
+
+    items = drawn_items(fig)
+    names = " ".join(it.name for it in items)
+    for kind in ("axes 0 (y [m]) x tick label", "axes 0 (y [m]) y tick label", "legend text", "figure text"):
+        assert kind in names, f"no {kind} drawn: the check would see nothing"
+    problems = overlaps(items) + outside(fig, items)
+    assert not problems, "\n".join(problems)
+    the_map = fig.axes[0]
+    (x0, x1), (y0, y1) = the_map.get_xlim(), the_map.get_ylim()
+    box = the_map.bbox
+    assert box.width / (x1 - x0) == pytest.approx(box.height / (y1 - y0), rel=1e-3)
+
+
+@pytest.mark.parametrize("name", list(FIGURE_RUNS))
+def test_run_figure_text_does_not_overlap(mode_runs, name, figures, tmp_path):
+    from sim.report import plot
+
+    plot(next(iter(mode_runs[name].values())), tmp_path)
+    (fig,) = figures
+    check_axes(fig)
+    check_text(fig)
+
+
+@pytest.mark.parametrize("name", list(FIGURE_RUNS))
+def test_comparison_figure_text_does_not_overlap(mode_runs, name, figures, tmp_path):
+    from sim.report import plot_comparison
+
+    plot_comparison(mode_runs[name], tmp_path)
+    (fig,) = figures
+    check_axes(fig)
+    check_text(fig)
+
+
+def test_a_map_that_leaves_the_corridor_has_ticks_beyond_its_walls(mode_runs, figures, tmp_path):
+    """door_riskrrt's goal is 1.5 m beyond the door: the map's y ticks reach it (they were the
+    corridor's walls and centre line alone, -0.9, 0, 0.9, over a map down to -3.4 m)."""
+    from sim.report import plot
+
+    run = mode_runs["door_riskrrt"]["qp"]
+    plot(run, tmp_path)
+    (fig,) = figures
+    the_map = fig.axes[0]
+    lo, hi = the_map.get_ylim()
+    ticks = [t for t in the_map.get_yticks() if lo <= t <= hi]
+    assert min(ticks) < -run.setup.world.width / 2 - 1.0
