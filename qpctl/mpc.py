@@ -69,7 +69,8 @@ class MPCParams:
     slack_l2: float = 1e4
     d_safe: float = 0.05  # m, clearance every distance row keeps
     discs: int = 3  # discs covering the footprint for the distances to points
-    max_points: int = 4  # nearest obstacle points (doorposts) the QP keeps rows for
+    max_points: int = 4  # nearest obstacle points (doorposts, people) the QP keeps rows for
+    scan_points: int = 8  # navigation: nearest laser returns (one per sector of bearing) the QP keeps rows for
     solver: str = "daqp"
 
     def __post_init__(self) -> None:
@@ -79,8 +80,8 @@ class MPCParams:
             raise ValueError("mpc: track weights must be positive, rate weights non-negative")
         if not (positive(self.slack_l1, self.slack_l2) and non_negative(self.d_safe)):
             raise ValueError("mpc: slack weights must be positive, d_safe non-negative")
-        if self.discs < 1 or self.max_points < 0:
-            raise ValueError("mpc: need discs >= 1 and max_points >= 0")
+        if self.discs < 1 or self.max_points < 0 or self.scan_points < 0:
+            raise ValueError("mpc: need discs >= 1, max_points >= 0 and scan_points >= 0")
         if self.solver not in MPC_SOLVERS:
             raise ValueError(f"mpc.solver: {self.solver!r} is not one of {', '.join(MPC_SOLVERS)}")
 

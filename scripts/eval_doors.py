@@ -52,7 +52,8 @@ from sim.world import World
 WIDTHS = (1.5, 1.8, 2.0)  # m, corridors
 DOORS = (0.8, 0.9, 1.0)  # m, door widths
 SIDES = ("left", "right")
-MODES = ("autonomous", "qp")
+MODES = ("autonomous", "qp")  # the two; qp_mpc on request (--modes qp_mpc)
+CHOICES = MODES + ("qp_mpc",)
 DOOR_AT = 6.0  # m along the corridor
 LENGTH = 12.0  # m, corridor
 BEYOND = 1.5  # m, goal past the wall line on the door's axis
@@ -218,7 +219,7 @@ def main() -> None:
     ap.add_argument("--starts", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--modes", nargs="+", choices=MODES, default=list(MODES))
+    ap.add_argument("--modes", nargs="+", choices=CHOICES, default=list(MODES))
     ap.add_argument("--table", action="store_true")
     args = ap.parse_args()
     if args.starts < 1 or args.jobs < 1 or args.seed < 0:

@@ -458,6 +458,7 @@ class MPCSpec(Strict):
     d_safe: float = Field(_default(MPCParams, "d_safe"), ge=0)
     discs: int = Field(_default(MPCParams, "discs"), ge=1)
     max_points: int = Field(_default(MPCParams, "max_points"), ge=0)
+    scan_points: int = Field(_default(MPCParams, "scan_points"), ge=0)
     solver: Literal[MPC_SOLVERS] = _default(MPCParams, "solver")  # type: ignore[valid-type]
 
     @field_validator("rate")

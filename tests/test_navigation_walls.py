@@ -157,6 +157,21 @@ def test_on_the_features_walls_alone_the_chair_stops_at_the_door_wall_line(door_
     assert np.max(_beyond_wall_line(run.rows, setup)) < 0.0
 
 
+def test_the_receding_horizon_enters_the_doorway_on_the_laser_walls(door_route):
+    """``qp_mpc`` keeps the same returns away (the nearest per sector, as points for its discs):
+    on the features' walls it stopped the chair ``d_safe`` before the door's wall line; on the
+    returns the chair enters the doorway, the frame kept off. (With only the route follower's
+    v_r it then stays against the frame: the user's early turn, and the discs cover 5 cm more
+    than the footprint on each side; on Risk-RRT's plan, ``asc run door_riskrrt --mode qp_mpc``,
+    it reaches the goal.)"""
+    scn, base = door_route
+    setup = prepare(scn.model_copy(update={"mode": "qp_mpc", "duration": 12.0}), base)
+    run = simulate(setup)
+    assert run.result["metrics"]["collisions"] == 0 and run.result["metrics"]["bound_violations"] == 0
+    assert np.min(run.rows["clearance"]) > 0.0
+    assert np.max(_beyond_wall_line(run.rows, setup)) > 0.2
+
+
 def test_the_footprint_distance_is_the_disc_clearance_of_radius_zero():
     """What the laser memory keeps per point each tick is disc_clearance's d, inside the
     footprint (negative), on its edges and outside, for any footprint."""

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..clearance import nearest_obstacles
 from ..features.corridor import usable
 from ..robots.footprint import Footprint
 from ..mpc import Surroundings, corridor_frame, with_people
@@ -141,17 +142,26 @@ class PolicyBlend(_Navigation):
 
 
 class RecedingNavigation(_Navigation):
-    """``qp_mpc``: (7.7)'s target over a horizon that keeps the walls (from the features, when
-    seen) and people out of their intimate zone."""
+    """``qp_mpc``: (7.7)'s target over a horizon that keeps the walls and people out of their
+    intimate zone: the walls as the laser's returns (remembered, the nearest in each sector, as
+    the ``qp`` mode's barrier takes them: a door's opening free, its frame a wall) once a scan
+    has come, before that the features' two unbroken lines when seen."""
 
     def __init__(self, config, robot) -> None:
         super().__init__(config, robot)
         self.receding = Receding(config, robot)
+        if self.bases:
+            self.laser = LaserMemory(config.group.laser, robot.body, config.group.social.obstacle_reach)
+            self.memories = (self.laser,)
 
     def share(self, tick, v_r, A, diag) -> Shared:
         c, obs = self.config, tick.obs
         x0, env = np.zeros(3), Surroundings.none()
-        if usable(obs.corridor):
+        if self.bases and self.laser.scanned:
+            points, _ = nearest_obstacles(self.robot.body, self.laser.points, c.group.social.obstacle_reach,
+                                          distances=self.laser.distances)
+            env = Surroundings(np.zeros((0, 3)), points[: c.mpc.scan_points])
+        elif usable(obs.corridor):
             x0, env = corridor_frame(obs.corridor, c.corridor_mount, c.corridor_assist.width)
         if tick.people is not None and finite(tick.people):
             env = with_people(env, obs.people, x0, c.mpc.max_points, INTIMATE_ZONE)
@@ -170,7 +180,8 @@ MODES = (
     Mode(TASK, "qp", _REF, ("walls (laser returns, remembered; features before a scan)", "people"),
          "chapter 8 order", Guideline, True, ANY_ROBOT),
     Mode(TASK, "qp_linear", _REF, (), "qp_linear (7.7)", QPLinear, True, ANY_ROBOT),
-    Mode(TASK, "qp_mpc", _REF, ("walls (features)", "people"), "receding horizon (7.7)", RecedingNavigation, True),
+    Mode(TASK, "qp_mpc", _REF, ("walls (laser returns, remembered; features before a scan)", "people"),
+         "receding horizon (7.7)", RecedingNavigation, True),
     Mode(TASK, "policy_blend", "a reference with its goal's posterior margin", (),
          "policy blending (all or nothing)", PolicyBlend, True, ANY_ROBOT),
 )

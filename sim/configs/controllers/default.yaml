@@ -57,7 +57,8 @@ mpc:                           # qp_mpc mode: receding-horizon QP, one per tick 
   slack_l2: 10000.0
   d_safe: 0.05                 # m, clearance of the footprint to walls and doorposts
   discs: 3                     # discs covering the footprint for the distances to points
-  max_points: 4                # nearest doorposts kept as obstacle points
+  max_points: 4                # nearest doorposts (or people) kept as obstacle points
+  scan_points: 8               # navigation: nearest laser returns (one per 15 deg sector) kept as points
   solver: daqp                 # daqp or quadprog (dense active-set; see bench/mpc_step.py)
 group_joining:                 # group joining (chapter 6; qpctl.laws)
   law: orbit                   # orbit (default), stack ((6.13) corrected) or printed ((6.13) as printed)
