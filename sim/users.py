@@ -14,11 +14,11 @@ joystick. Randomness comes only from the Generator passed in.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from statistics import NormalDist  # the normal quantile: scipy.stats cost asc 1-2 s at every start
 
 import numpy as np
 from numpy.typing import NDArray
 
-from scipy.stats import norm
 
 from qpctl.frames import wrap_angle
 
@@ -292,7 +292,7 @@ class DriverUser:
         sigma_forward = noise_from_residual(fit.sigma[0], fit.rho[0])[0]
         # how far past full the hand presses: its noise then leaves the stick fully forward
         # (>= 0.95) on full_share of the instants it means full forward
-        self.push = max(0.0, 0.95 - 1.0 + sigma_forward * float(norm.ppf(fit.full_share)))
+        self.push = max(0.0, 0.95 - 1.0 + sigma_forward * NormalDist().inv_cdf(fit.full_share))
 
     @classmethod
     def sample(cls, base: IdealUser, rng: np.random.Generator, duration: float, dt: float,
