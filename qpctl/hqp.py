@@ -32,7 +32,13 @@ outside the held rows by more than FEASIBLE_TOL is refused for the next (``fallb
 A level whose smallest weight is far below its largest and that is left with a slack is
 solved again with proximal iterations and an active-set polish (:func:`_proximal`): the regularisation that makes each QP strictly
 convex would otherwise trade that weight's slack for a smaller command, or, made small enough
-not to, leave the solve ill-conditioned.
+not to, leave the solve ill-conditioned. A level above the last left with a slack is polished
+on its unregularised objective (:func:`_polish`). The polishes are primal active-set steps
+(:func:`_descend`): each goes as far as the first row it meets, which joins the active set.
+
+A level's solution may lie HOLD_TOL outside the box (its rows' room); it is brought back by a
+move in the free directions that keeps the level's rows and the held rows (:func:`_into_box`),
+not by a clip across them.
 
 z = 0 (the higher levels' command) is always feasible, so a level can only fail numerically.
 A level whose solution still raises a higher level's residual r by more than
@@ -81,6 +87,9 @@ PRIORITY_REL = 5e-8
 POLISH_SPREAD = 1e-4  # a level whose curvatures (largest 1) spread wider is polished on its rows
 POLISH_FROM = 3  # ... and every level from this many commands (:func:`_widely_spread`)
 FAINT_CURVATURE = 1e-14  # curvatures below this are rounding: the level leaves that direction free
+KEEP_WEIGHT = 1e6  # how much more a move back into the box costs on the rows it should keep than in u
+BOX_REACH = 1e-3  # a component that the free directions move less than this per unit move is left to
+# the clip: bringing it back along them would move u 1e3 times further than the clip does
 FEASIBLE_TOL = PRIORITY_ABS  # a solver's point may lie this far outside a held row (unit norm)
 
 
@@ -359,7 +368,7 @@ _BOX2 = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
 _NO_PRIMAL = np.zeros(0)  # the warm start of a level that needed no solve
 
 
-def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal=None):
+def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal=None, above=False):
     """The QP of one level over x = (z, w), u = held.u + N z; w are the slacks of its
     interval rows. Equality rows enter the objective directly (their slack is a u - b), so the
     problem has no equality constraints, which an active-set solver finds degenerate next to a
@@ -443,7 +452,7 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
     if k:
         P[r + np.arange(k), r + np.arange(k)] = rho[inter]
     unregularised = None
-    if least < POLISH_BELOW:
+    if least < POLISH_BELOW or above:
         P0, q0 = P.copy(), q.copy()
         if diagonal is not None:
             P0[idx, idx], q0[:r] = den, den * u - num
@@ -477,28 +486,14 @@ def _proximal(P0, q0, G, h, x, solver: str) -> Array:
 
 
 def _polish(P0, q0, G, h, x) -> Array:
-    """The level's solution without the regularisation's bias, on the active set the solver
+    """The level's solution without the regularisation's bias, from the active set the solver
     found (as OSQP polishes): a regularisation far below the level's smallest weight makes a
     dual active-set solve inaccurate, one near it trades that weight's slack for a smaller u.
     On the rows active at x, the unregularised objective is minimised exactly (least squares
-    in their null space, the least move); kept only if feasible and no worse."""
-    active = G @ x - h > -POLISH_ACTIVE
-    Ga = G[active]
-    if Ga.shape[0]:
-        _, s, vt = np.linalg.svd(Ga)
-        rank = int(np.count_nonzero(s > RANK_TOL * s[0]))
-        Z = vt[rank:].T
-    else:
-        Z = np.eye(x.size)
-    if not Z.shape[1]:
-        return x
-    grad = P0 @ x + q0
-    y = np.linalg.lstsq(Z.T @ P0 @ Z, -Z.T @ grad, rcond=RANK_TOL)[0]
-    polished = x + Z @ y
+    in their null space, the least move), as far as the other rows let (:func:`_descend`)."""
     f = lambda v: 0.5 * v @ P0 @ v + q0 @ v  # noqa: E731
-    if (G @ polished - h).max(initial=0.0) <= HOLD_TOL and f(polished) <= f(x):
-        return polished
-    return x
+    return _descend(x, G, h, f, lambda v, Z: Z @ np.linalg.lstsq(Z.T @ P0 @ Z, -Z.T @ (P0 @ v + q0),
+                                                                 rcond=RANK_TOL)[0])
 
 
 def _polish_rows(R, c, G, h, x) -> Array:
@@ -506,19 +501,40 @@ def _polish_rows(R, c, G, h, x) -> Array:
     rows active at x) has the conditioning of R, where R'R (the solvers' P) has its square, so
     a direction whose curvature the solvers take for free (a weight 1e-11 below the level's
     largest) still gets its own optimum instead of the regularisation's."""
-    active = G @ x - h > -POLISH_ACTIVE
-    Ga = G[active]
-    if Ga.shape[0]:
-        _, s, vt = np.linalg.svd(Ga)
-        Z = vt[int(np.count_nonzero(s > RANK_TOL * s[0])):].T
-    else:
-        Z = np.eye(x.size)
-    if not Z.shape[1]:
-        return x
-    polished = x + Z @ np.linalg.lstsq(R @ Z, c - R @ x, rcond=RANK_TOL)[0]
     f = lambda v: float(np.sum(np.square(R @ v - c)))  # noqa: E731
-    if (G @ polished - h).max(initial=0.0) <= HOLD_TOL and f(polished) <= f(x):
-        return polished
+    return _descend(x, G, h, f, lambda v, Z: Z @ np.linalg.lstsq(R @ Z, c - R @ v, rcond=RANK_TOL)[0])
+
+
+def _descend(x, G, h, f, step) -> Array:
+    """Primal active-set steps from x: ``step`` (x, Z) moves to the minimiser of f on the rows
+    of G u <= h active at x (Z: their null space); the move goes as far as the first other row
+    it meets, which joins the active set for the next step, until a step is whole. Taken
+    whole or not at all, a step that crosses a row was lost: on a level whose weights spread
+    over ten orders of magnitude, the solver's point (its active set that of the regularised
+    problem) was then all there was, a weak row left unmet that the level meets exactly.
+    Each step adds a row to the active set, so at most x.size steps; a step is kept only if
+    feasible (HOLD_TOL) and no worse."""
+    for _ in range(x.size):
+        gap = G @ x - h
+        active = gap > -POLISH_ACTIVE
+        Ga = G[active]
+        if Ga.shape[0]:
+            _, s, vt = np.linalg.svd(Ga)
+            Z = vt[int(np.count_nonzero(s > RANK_TOL * s[0])):].T
+        else:
+            Z = np.eye(x.size)
+        if not Z.shape[1]:
+            break
+        d = step(x, Z)
+        Gd = G @ d
+        block = ~active & (Gd > 0)  # (inactive rows have room: gap <= -POLISH_ACTIVE)
+        t = min(1.0, float(np.min(-gap[block] / Gd[block], initial=1.0)))
+        nxt = x + t * d
+        if not ((G @ nxt - h).max(initial=0.0) <= HOLD_TOL and f(nxt) <= f(x)):  # (NaN: not kept)
+            break
+        x = nxt
+        if t == 1.0:
+            break
     return x
 
 
@@ -653,7 +669,7 @@ def _cascade(stack, has_eq, lo, hi, C0, d0, u, solver, fallback, regularisation,
             continue
         rho = stack.unit_weights(s, e, live)
         P, q, G, h, unregularised, rows, held_rows = _level_problem(A, l_, h_, rho, held, lo, hi, regularisation,
-                                                   diagonal if p == last and held.N is None else None)
+                                                   diagonal if p == last and held.N is None else None, p < last)
         if trace is not None:
             trace.append((P, q, G, h, True))
         t0 = time.perf_counter()
@@ -669,16 +685,17 @@ def _cascade(stack, has_eq, lo, hi, C0, d0, u, solver, fallback, regularisation,
         r = held.free
         step = (lambda x: x[:r]) if held.N is None else (lambda x: held.N @ x[:r])
         if unregularised is not None:
-            # the regularisation can only have bought a slack: a level met exactly needs no more
+            # the regularisation can only have bought a slack: a level met exactly needs no more.
+            # Above the last level that slack (eps |u| / rho, 1e-11) is held and, where a level
+            # below meets the held row at a small angle, costs that level 1e3 times as much
             y = A @ (held.u + step(x))
             if np.abs(y - np.minimum(np.maximum(y, l_), h_)).max() > PROX_SLACK:
-                x = _proximal(*unregularised, G, h, x, by)
+                x = _proximal(*unregularised, G, h, x, by) if rho.min() < POLISH_BELOW else _polish(*unregularised, G, h, x)
         if rows is not None:
             x = _polish_rows(*rows, G, h, x)
         spent += time.perf_counter() - t0
         refusals += [f"level {p + 1}: {err}" for err in errors]
-        cand = held.u + step(x)
-        cand = np.minimum(np.maximum(cand, lo), hi)
+        cand = _into_box(held.u + step(x), held, A[live], lo, hi)
         w = stack.slack(cand)
         if p and scale is None:
             scale = _guarantee_scale(stack, lo, hi)
@@ -697,6 +714,38 @@ def _cascade(stack, has_eq, lo, hi, C0, d0, u, solver, fallback, regularisation,
     solved_by += [""] * (last + 1 - len(solved_by))
     return HQPResult(u, stack.results(w_u), status, spent, tuple(primal), truncated_at=truncated,
                      solved_by=tuple(solved_by), fallbacks=tuple(refusals))
+
+
+def _into_box(u: Array, held: _Held, A: Array, lo: Array, hi: Array) -> Array:
+    """A level's solution u, which may lie HOLD_TOL outside the box, back in it by the least
+    move in the free directions N that moves the held inequality rows at their hold and the
+    level's own rows A (unit norm) least, then clipped (for the rounding). A clip alone moves
+    u across the held equality rows and the level's rows, by up to HOLD_TOL per component at
+    the box: a level's row of norm 1e2 then loses 1e-8 of its optimum, which a weak row of
+    the same level (a thousand times smaller norm, met exactly) no longer makes up for below.
+    The move: min |dz|^2 + KEEP_WEIGHT |M dz|^2 over lo <= u + N dz <= hi (M: those rows in
+    N), a small well-conditioned QP that dz = -z (the levels above's command) meets, over the
+    components the free directions reach (BOX_REACH). Kept only if no held row ends further
+    outside than at u or clipped; else, or where quadprog refuses it, the clip."""
+    clipped = np.minimum(np.maximum(u, lo), hi)
+    if not (clipped != u).any():
+        return clipped
+    F = np.eye(u.size) if held.N is None else held.N
+    C, d = held.rows()
+    M = np.vstack([C[C @ u - d > -HOLD_TOL], A]) @ F
+    G = np.vstack([F, -F])
+    h = np.concatenate([hi - u, u - lo])
+    norm = np.sqrt(np.einsum("ij,ij->i", G, G))
+    live = norm > BOX_REACH
+    try:
+        dz = _quadprog(np.eye(F.shape[1]) + KEEP_WEIGHT * (M.T @ M), np.zeros(F.shape[1]),
+                       G[live] / norm[live, None], h[live] / norm[live])
+    except SolverError:
+        return clipped
+    out = np.minimum(np.maximum(u + F @ dz, lo), hi)
+    # (a row outside at u or clipped may stay as far outside, to the rounding of C u)
+    allowed = np.maximum(np.maximum(C @ u, C @ clipped) - d, 0.0) + 16 * np.finfo(float).eps * (1.0 + np.abs(u).max())
+    return out if (C @ out - d <= allowed).all() else clipped
 
 
 def _held_prefix(stack: _Stack, has_eq: Array, w_u: Array, held: _Held, trace: list | None) -> int:

@@ -954,8 +954,10 @@ def test_a_weak_interval_row_is_not_traded_for_a_smaller_command(cap):
 
 
 def test_a_proximal_step_the_solver_refuses_keeps_the_point_it_has(monkeypatch):
-    """As above, with every solve after the level's first refused: the level keeps the
-    regularised optimum, u1 = 100 rho / (rho + eps) (rho = 1e-6, eps = 1e-11), and is solved."""
+    """As above, with every solve after the level's first refused: the level keeps the point
+    it has, and is solved. That point is the polish of the regularised optimum u1 = 100 rho /
+    (rho + eps) (rho = 1e-6, eps = 1e-11) on its active set, which goes on to the box where
+    the unregularised minimiser lies beyond it: the exact optimum u1 = HI1."""
     real, calls = hqp_module._solve, []
 
     def only_the_first(P, q, G, h, solver, initvals):
@@ -968,7 +970,7 @@ def test_a_proximal_step_the_solver_refuses_keeps_the_point_it_has(monkeypatch):
     r = solve_hqp([WEAK_LEVEL], -np.ones(2), np.array([HI1, 1.0]), fallback=())
     assert len(calls) == 2  # the level, then the first proximal step
     assert r.ok and r.solved_by == ("quadprog",) and r.fallbacks == ()
-    np.testing.assert_allclose(r.u, [100.0 * 1e-6 / (1e-6 + 1e-11), 0.0], atol=1e-9)
+    np.testing.assert_allclose(r.u, [HI1, 0.0], atol=1e-9)
 
 
 @pytest.mark.parametrize("n", [2, 3])
@@ -1118,3 +1120,49 @@ def test_a_point_outside_the_held_rows_is_refused_for_a_better_one():
     assert r.levels[1].residual < 1e-10
     alone = solve_hqp(levels, *box, fallback=())
     assert alone.ok and alone.solved_by == ("held", "quadprog", "quadprog") and not alone.fallbacks
+
+
+@pytest.mark.parametrize("n", [2, 3])
+@pytest.mark.parametrize("solver", ["quadprog", "daqp", "clarabel", "proxqp"])
+def test_a_weak_row_the_box_stops_reaches_the_box(n, solver):
+    """u2 <= 0 (weight 1) and u1 >= 100 with weight 1e-11, the box stopping u1 at 75: the
+    optimum is u1 = 75, residual sqrt(1e-11) 25. The regularisation (eps ||u||^2, eps = 1e-11)
+    stops u1 at 50; the polish on the active set there heads for u1 = 100, past the box, and
+    proximal steps of weight 1e-7 move u1 by 1e-4 of the way each: the polish has to go as far
+    as the box lets and stop there."""
+    e = np.eye(n)
+    level = [interval("strong", e[1:2], -np.inf, 0.0, 1.0), interval("weak", e[:1], 100.0, np.inf, 1e-11)]
+    hi = np.ones(n)
+    hi[0] = 75.0
+    r = solve_hqp([level], -np.ones(n), hi, solver, fallback=())
+    assert r.ok, r.status
+    assert r.u[0] == pytest.approx(75.0, abs=1e-9) and r.u[1] <= 1e-11
+    assert r.levels[0].residual == pytest.approx(np.sqrt(1e-11) * 25.0, rel=1e-9)
+
+
+@pytest.mark.parametrize("solver", ["quadprog", "daqp", "clarabel", "proxqp"])
+def test_an_equality_held_above_stays_exact_where_the_box_stops_a_level_below(solver):
+    """100 (u1 + u2 + u3) = 100 held exactly, then u1 = u2 = 5 wanted in the box u <= 0.8:
+    the optimum is (0.8, 0.8, -0.6). The level's solution lies HOLD_TOL outside the box (its
+    rows' room); clipped back, u1 and u2 crossed the held row, which lost 2e-9. Brought back
+    along the free directions, the held row stays at its value."""
+    levels = [[equality("sum", [[100.0, 100.0, 100.0]], [100.0])], [track("user", [5.0, 5.0, 0.0])]]
+    r = solve_hqp(levels, -np.ones(3), 0.8 * np.ones(3), solver, fallback=())
+    assert r.ok, r.status
+    np.testing.assert_allclose(r.u, [0.8, 0.8, -0.6], atol=1e-12)
+    assert r.levels[0].residual <= 1e-12
+    assert r.levels[1].residual == pytest.approx(np.sqrt(2 * 4.2**2 + 0.6**2), rel=1e-12)
+
+
+@pytest.mark.parametrize("solver", ["quadprog", "daqp"])
+def test_a_level_above_the_last_keeps_no_slack_the_regularisation_bought(solver):
+    """u1 >= 2, then u = 0 wanted: the first level is met exactly (u1 = 2), and the second may
+    move its row by the hold's room HOLD_TOL only. The regularisation (eps ||u||^2, eps = 1e-11)
+    left the first level a slack eps u1 / rho = 2e-11, which its hold then kept, and the level
+    below added HOLD_TOL to: 3e-11. Polished on its unregularised objective, a level above the
+    last is met; the last level alone keeps that slack (it is judged by its own tolerance)."""
+    levels = [[interval("a", [[1.0, 0.0]], [2.0], [np.inf])], [track("user", [0.0, 0.0])]]
+    r = solve_hqp(levels, -10.0 * np.ones(2), 10.0 * np.ones(2), solver, fallback=())
+    assert r.ok, r.status
+    assert r.levels[0].residual <= hqp_module.HOLD_TOL * (1.0 + 1e-3)
+    np.testing.assert_allclose(r.u, [2.0, 0.0], atol=2e-11)
