@@ -128,7 +128,7 @@ navigation:
   qp_mpc:
     reference: observation or given source
     terms:
-    - walls (features)
+    - walls (laser returns, remembered; features before a scan)
     - people
     sharing: receding horizon (7.7)
     robots:
