@@ -127,13 +127,13 @@ def footprint_distance(footprint: Footprint, points: ArrayLike) -> Array:
     return np.where(depth > 0, -depth, np.hypot(out[:, 0], out[:, 1]))
 
 
-def nearest_obstacles(footprint: Footprint, points: ArrayLike, reach: float, sectors: int = 24,
-                      planar: Array = UNICYCLE_PLANAR, distances: Array | None = None) -> tuple[Array, DiscClearance]:
-    """The laser's obstacle points (n, 2) (robot frame) that a QP needs, and their clearances:
-    those within ``reach`` of the footprint, and of them the nearest in each of ``sectors``
-    equal sectors of bearing about the axle, nearest first. A wall gives hundreds of returns
-    whose rows all say the same; one per sector keeps the level small and its rows apart.
-    ``distances``: the points' :func:`footprint_distance`, when the caller has them."""
+def nearest_in_sectors(footprint: Footprint, points: ArrayLike, reach: float, sectors: int = 24,
+                       distances: Array | None = None) -> Array:
+    """The laser's obstacle points (n, 2) (robot frame) that a QP needs: those within ``reach``
+    of the footprint, and of them the nearest in each of ``sectors`` equal sectors of bearing
+    about the axle, nearest first. A wall gives hundreds of returns whose rows all say the same;
+    one per sector keeps the level small and its rows apart. ``distances``: the points'
+    :func:`footprint_distance`, when the caller has them."""
     P = np.atleast_2d(np.asarray(points, dtype=float)).reshape(-1, 2)
     d = footprint_distance(footprint, P) if distances is None else np.asarray(distances, dtype=float)
     near = np.flatnonzero(d <= reach)
@@ -142,5 +142,11 @@ def nearest_obstacles(footprint: Footprint, points: ArrayLike, reach: float, sec
     first = np.ones(order.size, dtype=bool)
     first[1:] = sector[order][1:] != sector[order][:-1]
     keep = near[order[first]]
-    keep = keep[np.argsort(d[keep])]
-    return P[keep], disc_clearance(footprint, P[keep], 0.0, planar)
+    return P[keep[np.argsort(d[keep])]]
+
+
+def nearest_obstacles(footprint: Footprint, points: ArrayLike, reach: float, sectors: int = 24,
+                      planar: Array = UNICYCLE_PLANAR, distances: Array | None = None) -> tuple[Array, DiscClearance]:
+    """:func:`nearest_in_sectors` and their clearances, for a barrier's rows."""
+    P = nearest_in_sectors(footprint, points, reach, sectors, distances)
+    return P, disc_clearance(footprint, P, 0.0, planar)

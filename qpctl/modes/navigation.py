@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..clearance import nearest_obstacles
+from ..clearance import nearest_in_sectors
 from ..features.corridor import usable
 from ..robots.footprint import Footprint
 from ..mpc import Surroundings, corridor_frame, with_people
@@ -54,6 +54,14 @@ class _Navigation:
         A = ref.weigh(danger_assistance(tick.obs.danger_distance, c.danger_min, c.danger_max, self.uniform,
                                         translational=self.translational))
         return self.share(tick, np.asarray(ref.v_r, dtype=float), A, self.diagnostics(A))
+
+    def remember_returns(self) -> None:
+        """The laser's returns, remembered out of its view (the walls of the ``qp`` and
+        ``qp_mpc`` modes); only a base with a footprint has walls to keep."""
+        if self.bases:
+            c = self.config
+            self.laser = LaserMemory(c.group.laser, self.robot.body, c.group.social.obstacle_reach)
+            self.memories = (self.laser,)
 
     def diagnostics(self, A) -> dict[str, float]:
         return {key: A[j] for key, j in self.logged}
@@ -97,9 +105,7 @@ class Guideline(_Navigation):
 
     def __init__(self, config, robot) -> None:
         super().__init__(config, robot)
-        if self.bases:
-            self.laser = LaserMemory(config.group.laser, robot.body, config.group.social.obstacle_reach)
-            self.memories = (self.laser,)
+        self.remember_returns()
 
     def walls(self, tick):
         c, body, planar = self.config, self.robot.body, tick.planar
@@ -150,16 +156,14 @@ class RecedingNavigation(_Navigation):
     def __init__(self, config, robot) -> None:
         super().__init__(config, robot)
         self.receding = Receding(config, robot)
-        if self.bases:
-            self.laser = LaserMemory(config.group.laser, robot.body, config.group.social.obstacle_reach)
-            self.memories = (self.laser,)
+        self.remember_returns()
 
     def share(self, tick, v_r, A, diag) -> Shared:
         c, obs = self.config, tick.obs
         x0, env = np.zeros(3), Surroundings.none()
         if self.bases and self.laser.scanned:
-            points, _ = nearest_obstacles(self.robot.body, self.laser.points, c.group.social.obstacle_reach,
-                                          distances=self.laser.distances)
+            points = nearest_in_sectors(self.robot.body, self.laser.points, c.group.social.obstacle_reach,
+                                        distances=self.laser.distances)
             env = Surroundings(np.zeros((0, 3)), points[: c.mpc.scan_points])
         elif usable(obs.corridor):
             x0, env = corridor_frame(obs.corridor, c.corridor_mount, c.corridor_assist.width)
