@@ -411,7 +411,11 @@ def translational_assistance(alpha_omega: ArrayLike) -> float | Array:
     ValueError
         If ``alpha_omega`` is outside [0, 1] or not finite (e.g. fed by the printed (7.8)).
     """
+    if isinstance(alpha_omega, float):  # the controller's one value a tick: numpy costs more than the math
+        if not 0.0 <= alpha_omega <= 1.0:  # (NaN fails)
+            raise ValueError("translational_assistance needs alpha_omega in [0, 1]")
+        return -0.5 * math.expm1(-alpha_omega)
     a = np.asarray(alpha_omega, dtype=float)
-    if not np.all((a >= 0.0) & (a <= 1.0)):
+    if not ((a >= 0.0) & (a <= 1.0)).all():
         raise ValueError("translational_assistance needs alpha_omega in [0, 1]")
     return _as_output(-0.5 * np.expm1(-a))

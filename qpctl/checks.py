@@ -36,9 +36,10 @@ SMALL = 16  # arrays up to this size are checked through a Python sum: numpy's r
 
 def finite(*values) -> bool:
     """Whether every value given (scalars or arrays; None skipped) is finite. (math.isfinite
-    for the scalars and for the sum of a small float array, which is NaN or infinite exactly
-    when an element is, or when finite elements near 1e308 overflow: numpy costs microseconds
-    per call on them, and this runs every tick.)"""
+    of the scalars and of an array's sum, which is NaN or infinite exactly when an element is,
+    or when finite elements near 1e308 overflow, which no measured quantity comes near: one
+    reduction with no temporary array, a Python sum for small arrays, on which numpy's calls
+    cost microseconds, and this runs every tick.)"""
     for v in values:
         if v is None:
             continue
@@ -50,6 +51,6 @@ def finite(*values) -> bool:
                 return False
         else:
             a = v if isinstance(v, np.ndarray) and v.dtype == np.float64 else np.asarray(v, dtype=float)
-            if not np.isfinite(a).all():
+            if not math.isfinite(np.add.reduce(a, axis=None)):  # one reduction, no temporary array
                 return False
     return True

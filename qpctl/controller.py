@@ -105,7 +105,7 @@ class SharedController:
             return self._safe(dt, str(exc), faults)
         except Exception as exc:  # the loop must never raise: record and stop safely
             return self._safe(dt, f"internal_error:{type(exc).__name__}", faults)
-        clamped = bool(np.any(np.abs(u - shared.u) > 1e-12))
+        clamped = bool((np.abs(u - shared.u) > 1e-12).any())
         self._sent(u, dt)
         return Command(u, shared.assist, force, shared.u, v_op, clamped, shared.diagnostics, tuple(faults))
 

@@ -528,7 +528,8 @@ def _descend(x, G, h, f, step) -> Array:
         d = step(x, Z)
         Gd = G @ d
         block = ~active & (Gd > 0)  # (inactive rows have room: gap <= -POLISH_ACTIVE)
-        t = min(1.0, float(np.min(-gap[block] / Gd[block], initial=1.0)))
+        with np.errstate(over="ignore"):  # a row the step barely approaches: inf, never the first met
+            t = min(1.0, float(np.min(-gap[block] / Gd[block], initial=1.0)))
         nxt = x + t * d
         if not ((G @ nxt - h).max(initial=0.0) <= HOLD_TOL and f(nxt) <= f(x)):  # (NaN: not kept)
             break

@@ -121,8 +121,8 @@ EQUIVALENT: dict[str, dict[str, str]] = {
         ),
     },
     "qpctl/hqp.py": {
-        "qpctl.hqp.x__level_problem__mutmut_109": '"ij,ij->i" -> "IJ,IJ->I": einsum labels are any letters, the same row-wise dot product',
-        "qpctl.hqp.x__level_problem__mutmut_33": (
+        "qpctl.hqp.x__level_problem__mutmut_117": '"ij,ij->i" -> "IJ,IJ->I": einsum labels are any letters, the same row-wise dot product',
+        "qpctl.hqp.x__level_problem__mutmut_34": (
             "k = 0 if diagonal ... -> always count_nonzero(l != h): a diagonal is passed only for a "
             "level _separable accepted, all of whose rows have l == h, so the count is 0 anyway"
         ),
@@ -146,9 +146,17 @@ EQUIVALENT: dict[str, dict[str, str]] = {
             "C0.shape[0] -> C0.shape[1] in `... and (C0 @ u > d0).any()`: with no coupled rows that "
             "test is empty, hence False, whatever the first operand"
         ),
-        "qpctl.hqp.x__polish__mutmut_39": (
-            ".max(initial=0.0) -> .max(): G always holds the box rows, so the array is not empty, "
-            "and raising a negative maximum to 0 leaves it <= HOLD_TOL either way"
+        "qpctl.hqp.x__descend__mutmut_41": (
+            "t = min(1.0, min(..., initial=1.0)) -> min(2.0, ...): the inner min starts at 1.0, "
+            "so t is at most 1 either way"
+        ),
+        "qpctl.hqp.x__descend__mutmut_49": (
+            "initial=1.0 -> 2.0 in t's inner min: the outer min(1.0, ...) caps it at 1 either way"
+        ),
+        "qpctl.hqp.x__into_box__mutmut_39": '"ij,ij->i" -> "IJ,IJ->I": the same row norms (as x__level_problem__mutmut_117)',
+        "qpctl.hqp.x__into_box__mutmut_84": (
+            "np.finfo(float) -> np.finfo(None): numpy reads None as float64, the same eps (with a "
+            "DeprecationWarning only)"
         ),
         "qpctl.hqp.xǁ_Heldǁrows__mutmut_1": (
             "len(blocks) > 1 -> >= 1: concatenating a single block gives an equal array"

@@ -331,6 +331,7 @@ def test_assistance_level_formula_and_range():
         lambda: danger_activation(0.0, 2.0, 1.0),
         lambda: translational_assistance(1.5),
         lambda: translational_assistance(np.array([0.2, np.nan])),
+        lambda: translational_assistance(float("nan")),
         lambda: ramp(0.0, np.inf, 1.0),
     ],
 )
@@ -670,3 +671,10 @@ def test_printed_78_closed_form(d_min, d_max):
     mid = (d_min + d_max) / 2
     assert danger_activation_printed(mid, d_min, d_max) == pytest.approx(1 + math.sqrt(0.5))
     assert danger_activation(mid, d_min, d_max) == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("a", [0.0, 1e-300, 0.3, 0.5, 1.0 - 1e-16, 1.0])
+def test_the_scalar_translational_assistance_is_the_array_one(a):
+    # (7.9) on a Python float skips numpy: the same value, to the last bit of expm1
+    assert type(translational_assistance(a)) is float
+    assert translational_assistance(a) == float(translational_assistance(np.array([a]))[0])

@@ -1166,3 +1166,121 @@ def test_a_level_above_the_last_keeps_no_slack_the_regularisation_bought(solver)
     assert r.ok, r.status
     assert r.levels[0].residual <= hqp_module.HOLD_TOL * (1.0 + 1e-3)
     np.testing.assert_allclose(r.u, [2.0, 0.0], atol=2e-11)
+
+
+# The cascade's two building blocks, on known answers: the move back into the box
+# (hqp._into_box) and the primal active-set descent of the polishes (hqp._descend). Through
+# solve_hqp their fallbacks only show on rare, ill-conditioned cases; here each gets one.
+from qpctl.hqp import KEEP_WEIGHT, _descend, _Held, _into_box  # noqa: E402
+
+_SQUARE = (-np.ones(2), np.ones(2))
+_DIAGONAL = np.array([[1.0, 1.0]]) / np.sqrt(2.0)
+
+
+def _held_at(u, C=np.zeros((0, 2)), d=np.zeros(0), N=None):
+    return _Held(np.asarray(u, float), N, np.asarray(C, float), np.asarray(d, float))
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_the_move_into_the_box_keeps_an_active_held_row_where_the_clip_moves_it(side):
+    # u leaves the box by delta on u1 (above or below), the held row (u1 + u2) / sqrt 2 <= d
+    # is at its hold. min |dz|^2 + K |c dz|^2 with dz1 = -side delta has dz2 = side K delta / (2 + K)
+    # in closed form: u2 takes up what u1 gives, where the clip leaves u2 and the row moves.
+    delta = 1e-3
+    u = np.array([side * (1.0 + delta), 0.5 * side])
+    C, d = side * _DIAGONAL, side * _DIAGONAL @ u
+    out = _into_box(u, _held_at(u, C, d), np.zeros((0, 2)), *_SQUARE)
+    expected = [side, 0.5 * side + side * KEEP_WEIGHT * delta / (2.0 + KEEP_WEIGHT)]
+    assert np.abs(out - expected).max() < 1e-12
+    # the row goes in by sqrt 2 delta / (2 + K), 1.4e-9, where the clip moves it delta / sqrt 2
+    assert abs((C @ out - d)[0] + np.sqrt(2.0) * delta / (2.0 + KEEP_WEIGHT)) < 1e-14
+
+
+def test_the_move_into_the_box_keeps_the_levels_own_rows_and_ignores_inactive_held_ones():
+    delta = 1e-3
+    u = np.array([1.0 + delta, 0.5])
+    far = np.array([[0.0, 1.0]])  # held, 4.5 from its hold: free to move
+    out = _into_box(u, _held_at(u, far, [5.0]), _DIAGONAL, *_SQUARE)
+    assert np.abs(out - [1.0, 0.5 + KEEP_WEIGHT * delta / (2.0 + KEEP_WEIGHT)]).max() < 1e-12
+
+
+def test_a_move_into_the_box_that_pushes_a_held_row_out_gives_the_clip():
+    # the move that keeps the diagonal row raises u2 by about delta, past a held row that had
+    # delta / 2 of room: the clip, which leaves that row inside, is returned instead
+    delta = 1e-3
+    u = np.array([1.0 + delta, 0.5])
+    C = np.vstack([_DIAGONAL, [[0.0, 1.0]]])
+    d = np.array([(_DIAGONAL @ u)[0], 0.5 + delta / 2])
+    out = _into_box(u, _held_at(u, C, d), np.zeros((0, 2)), *_SQUARE)
+    assert out.tolist() == [1.0, 0.5]
+
+
+def test_a_move_into_the_box_the_free_directions_cannot_make_gives_the_clip():
+    # held: u1 - u2 fixed (N along (1, 1)); u1 too high and u2 too low need opposite moves
+    # along N, so the move's QP is infeasible and quadprog refuses it
+    u = np.array([1.001, -1.001])
+    out = _into_box(u, _held_at(u, N=_DIAGONAL.T.copy()), np.zeros((0, 2)), *_SQUARE)
+    assert out.tolist() == [1.0, -1.0]
+
+
+def test_a_point_in_the_box_is_not_moved():
+    u = np.array([0.25, -1.0])
+    out = _into_box(u, _held_at(u, _DIAGONAL, _DIAGONAL @ u), _DIAGONAL, *_SQUARE)
+    assert out.tolist() == u.tolist()
+
+
+def _toward(target):
+    """The minimiser of |x - target|^2 / 2 on the active rows' null space Z, as a step."""
+    return lambda x, Z: Z @ (Z.T @ (target - x))
+
+
+_BOX_ROWS = np.vstack([np.eye(2), -np.eye(2)])
+
+
+def test_the_descent_goes_along_the_box_to_the_constrained_minimiser():
+    # from 0 toward (3, 0.5) in the unit box: the first step stops at u1 = 1 (t = 1/3, at
+    # (1, 1/6)), the second slides along that row to (1, 0.5), the box's nearest point
+    target = np.array([3.0, 0.5])
+    f = lambda x: 0.5 * float((x - target) @ (x - target))  # noqa: E731
+    x = _descend(np.zeros(2), _BOX_ROWS, np.ones(4), f, _toward(target))
+    assert np.abs(x - [1.0, 0.5]).max() < 1e-15
+
+
+def test_the_descent_keeps_no_step_that_makes_the_objective_worse():
+    # a step three times too long is feasible but lands farther from the target
+    target = np.array([0.2, 0.1])
+    f = lambda x: 0.5 * float((x - target) @ (x - target))  # noqa: E731
+    x = _descend(np.zeros(2), _BOX_ROWS, 10 * np.ones(4), f, lambda x, Z: 3.0 * (target - x))
+    assert x.tolist() == [0.0, 0.0]
+
+
+def test_the_descent_with_no_rows_takes_the_whole_step():
+    target = np.array([-7.0, 2.0])
+    f = lambda x: 0.5 * float((x - target) @ (x - target))  # noqa: E731
+    x = _descend(np.zeros(2), np.zeros((0, 2)), np.zeros(0), f, _toward(target))
+    assert x.tolist() == target.tolist()
+
+
+def test_the_descent_ends_at_its_first_whole_step():
+    # in 3-D toward (3, 0.5, 0.2): one step to the row u1 = 1, one whole step along it, done
+    target = np.array([3.0, 0.5, 0.2])
+    f = lambda x: 0.5 * float((x - target) @ (x - target))  # noqa: E731
+    calls = []
+    step = _toward(target)
+    x = _descend(np.zeros(3), np.vstack([np.eye(3), -np.eye(3)]), np.ones(6), f,
+                 lambda x, Z: calls.append(Z.shape[1]) or step(x, Z))
+    assert np.abs(x - [1.0, 0.5, 0.2]).max() < 1e-15
+    assert calls == [3, 2]
+
+
+
+def test_a_row_the_descent_barely_approaches_neither_stops_it_nor_warns():
+    # G d = 1e-309 against a gap of 1: the step to that row overflows to inf, and is not the first met
+    import warnings
+
+    target = np.array([0.5, 0.0])
+    f = lambda x: 0.5 * float((x - target) @ (x - target))  # noqa: E731
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        x = _descend(np.zeros(2), np.array([[2e-309, 0.0]]), np.ones(1), f, _toward(target))
+    assert x.tolist() == target.tolist()
