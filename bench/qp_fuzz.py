@@ -3,6 +3,8 @@ its constraint-satisfaction properties, on many random cases (default 100,000). 
 JSON object.
 
     python bench/qp_fuzz.py [N] [SEED] [--others M]
+    python bench/qp_fuzz.py --replay I [I ...] [--seed SEED]
+
 
 Cases come from ``tests/hqp_reference.random_case``: m in {2, 3, 6, 7, 12} commands, 1 to 4
 levels of equality rows, interval rows or both, full or deficient rank, levels scaled over
@@ -22,6 +24,12 @@ residual: blind to a row the reference leaves unmet inside a level of large resi
 ``not_optimal`` results whose status says a level was not solved (honest, not wrong). The
 default solver runs on every case with its fallbacks, each solver alone on the first M
 (default 20,000).
+
+``--replay`` draws the same cases (seed 0 unless ``--seed``) and, for each case I listed (a
+``default_wrong_cases`` entry), prints one JSON object: the default's status and residuals, and
+per reference solver that solves it, f_ours - f_ref at each level in exact rational arithmetic
+(``exact_objective``: no rounding, where ``first_worse_level`` reads a difference only to its
+noise bound) and the judge's verdict.
 """
 
 from __future__ import annotations
@@ -35,8 +43,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from hqp_reference import (  # noqa: E402
-    elimination_optimum, first_worse_level, level_scale, lexicographically_worse, random_case,
-    reference_cascade,
+    elimination_optimum, exact_objective, first_worse_level, level_scale, lexicographically_worse,
+    random_case, reference_cascade,
 )
 
 from qpctl.hqp import DEFAULT_SOLVER, SOLVERS, solve_hqp  # noqa: E402
@@ -75,7 +83,34 @@ def properties(r, levels, lo, hi, rng, bad):
         bad["determinism"] += 1
 
 
+def replay(cases: list[int], seed: int) -> None:
+    """The module docstring's ``--replay``: one JSON line per case."""
+    rng = np.random.default_rng(seed)
+    for i in range(max(cases) + 1):
+        levels, lo, hi, kind = random_case(rng)
+        if i not in cases:
+            continue
+        r = solve_hqp(levels, lo, hi)
+        out = {"case": i, "kind": kind, "commands": int(lo.size), "levels": len(levels), "status": r.status,
+               "residuals": [lv.residual for lv in r.levels], "references": {}}
+        for who in REFERENCE_SOLVERS:
+            try:
+                u_ref, res = reference_cascade(levels, lo, hi, who)
+            except RuntimeError as exc:
+                out["references"][who] = str(exc)
+                continue
+            out["references"][who] = {
+                "residuals": [float(x) for x in res],
+                "exact_f_ours_minus_ref": [float(exact_objective(lv, r.u) - exact_objective(lv, u_ref)) for lv in levels],
+                "first_worse_level": first_worse_level(levels, r.u, u_ref, [level_scale(lv, u_ref) for lv in levels])}
+        print(json.dumps(out))
+
+
 def main() -> None:
+    if "--replay" in sys.argv:
+        seed = int(sys.argv[sys.argv.index("--seed") + 1]) if "--seed" in sys.argv else 0
+        replay([int(a) for a in sys.argv[sys.argv.index("--replay") + 1:] if a.isdigit()], seed)
+        return
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
     n = int(args[0]) if args else 100_000
     seed = int(args[1]) if len(args) > 1 else 0

@@ -12,11 +12,14 @@ it did not write.
 - :func:`lexicographically_worse`: the comparison of two residual sequences.
 - :func:`first_worse_level`: the comparison of two commands level by level, each level's
   difference of objectives computed exactly enough to tell which is better.
+- :func:`exact_objective`: a level's objective at a command in rational arithmetic, with no
+  rounding at all, to settle a comparison that :func:`first_worse_level` leaves to its noise.
 """
 
 from __future__ import annotations
 
 import warnings
+from fractions import Fraction
 
 import numpy as np
 import qpsolvers
@@ -173,6 +176,23 @@ def first_worse_level(levels, u, u_ref, scales, rtol: float = 1e-6, atol: float 
         if r > r_ref + atol * scales[p] + rtol * max(r, r_ref):
             return p + 1
     return None
+
+
+def exact_objective(level, u) -> Fraction:
+    """sum rho w^2 of one level at ``u``, exactly: the float rows, bounds, weights and command
+    are exact binary fractions, and so is everything computed from them here."""
+    A, lower, upper, rho = _rows(level)
+    x = [Fraction(float(c)) for c in u]
+    total = Fraction(0)
+    for a, lo, hi, r in zip(A, lower, upper, rho):
+        y = sum((Fraction(float(c)) * xc for c, xc in zip(a, x)), Fraction(0))
+        w = Fraction(0)
+        if np.isfinite(hi) and y > Fraction(float(hi)):
+            w = y - Fraction(float(hi))
+        elif np.isfinite(lo) and y < Fraction(float(lo)):
+            w = y - Fraction(float(lo))
+        total += Fraction(float(r)) * w * w
+    return total
 
 
 def _difference(A, lower, upper, rho, u, u_ref):

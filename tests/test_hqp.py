@@ -314,7 +314,7 @@ def test_the_shortcuts_give_the_plain_cascades_optimum(box, levels):
 
 import qpctl.hqp as hqp_module  # noqa: E402
 from hqp_reference import (  # noqa: E402
-    elimination_optimum, first_worse_level, level_scale, lexicographically_worse, random_case,
+    elimination_optimum, exact_objective, first_worse_level, level_scale, lexicographically_worse, random_case,
     reference_cascade,
 )
 
@@ -386,6 +386,19 @@ def test_the_judge_sees_a_small_row_that_a_large_residual_hides():
     # the other way round, the issue's tolerance (1e-6 of level 1's residual 1e4) covers it ...
     assert first_worse_level(levels, ref, opt, scales) is None
     assert first_worse_level(levels, np.array([0.0, 200.0]), opt, scales) == 1  # ... not this
+
+
+def test_the_exact_objective_settles_what_rounding_cannot():
+    """Level 1: a row 1e8 from its target, weight 1, and u2 <= 0; u2 = 1e-9 adds 1e-18 to f,
+    which is lost in f = 1e16 computed in floats but not in rationals."""
+    from fractions import Fraction
+
+    level = [equality("far", [[1.0, 0.0]], [1e8]), interval("small", [[0.0, 1.0]], [-np.inf], [0.0])]
+    at, off = np.array([0.0, 0.0]), np.array([0.0, 1e-9])
+    assert exact_objective(level, at) == Fraction(10**16)
+    assert exact_objective(level, off) - exact_objective(level, at) == Fraction(1e-9) ** 2
+    w = [t.A @ off - np.clip(t.A @ off, t.lower, t.upper) for t in level]
+    assert sum(float(t.weights @ (x * x)) for t, x in zip(level, w)) == 1e16  # floats: no difference
 
 
 def test_a_nan_in_the_box_rows_would_be_seen():
