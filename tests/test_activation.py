@@ -528,11 +528,11 @@ def test_danger_parameters_rejected(f, d_min, d_max):
         ),
         (
             lambda: translational_assistance(-1e-9),
-            r"translational_assistance needs alpha_omega in \[0, 1\]",
+            r"^translational_assistance needs alpha_omega in \[0, 1\]$",
         ),
         (
             lambda: translational_assistance([0.5, 1.0 + 1e-12]),
-            r"translational_assistance needs alpha_omega in \[0, 1\]",
+            r"^translational_assistance needs alpha_omega in \[0, 1\]$",
         ),
     ],
 )
