@@ -720,22 +720,26 @@ def _cascade(stack, has_eq, lo, hi, C0, d0, u, solver, fallback, regularisation,
 def _into_box(u: Array, held: _Held, A: Array, lo: Array, hi: Array) -> Array:
     """A level's solution u, which may lie HOLD_TOL outside the box, back in it by the least
     move in the free directions N that moves the held inequality rows at their hold and the
-    level's own rows A (unit norm) least, then clipped (for the rounding). A clip alone moves
-    u across the held equality rows and the level's rows, by up to HOLD_TOL per component at
-    the box: a level's row of norm 1e2 then loses 1e-8 of its optimum, which a weak row of
-    the same level (a thousand times smaller norm, met exactly) no longer makes up for below.
-    The move: min |dz|^2 + KEEP_WEIGHT |M dz|^2 over lo <= u + N dz <= hi (M: those rows in
-    N), a small well-conditioned QP that dz = -z (the levels above's command) meets, over the
-    components the free directions reach (BOX_REACH). Kept only if no held row ends further
-    outside than at u or clipped; else, or where quadprog refuses it, the clip."""
+    level's own rows A (unit norm) least and takes no held row further out, then clipped (for
+    the rounding). A clip alone moves u across the held equality rows and the level's rows, by
+    up to HOLD_TOL per component at the box: a level's row of norm 1e2 then loses 1e-8 of its
+    optimum, which a weak row of the same level (a thousand times smaller norm, met exactly) no
+    longer makes up for below. The move: min |dz|^2 + KEEP_WEIGHT |M dz|^2 over
+    lo <= u + N dz <= hi and C (u + N dz) <= max(d, C u) (M: the held rows at their hold and A,
+    in N), a small well-conditioned QP, over the components and the held rows that the free
+    directions reach (BOX_REACH). Without the held rows as constraints, a move of 1e-9 crossed
+    a held row 1e-11 from its hold, and the clip that replaced it cost the level above 8e-15
+    (fuzz case 27363). Kept only if no held row ends further outside than at u or clipped;
+    else, or where quadprog finds no such move, the clip."""
     clipped = np.minimum(np.maximum(u, lo), hi)
     if not (clipped != u).any():
         return clipped
     F = np.eye(u.size) if held.N is None else held.N
     C, d = held.rows()
-    M = np.vstack([C[C @ u - d > -HOLD_TOL], A]) @ F
-    G = np.vstack([F, -F])
-    h = np.concatenate([hi - u, u - lo])
+    Cu = C @ u
+    M = np.vstack([C[Cu - d > -HOLD_TOL], A]) @ F
+    G = np.vstack([F, -F, C @ F])
+    h = np.concatenate([hi - u, u - lo, np.maximum(d - Cu, 0.0)])
     norm = np.sqrt(np.einsum("ij,ij->i", G, G))
     live = norm > BOX_REACH
     try:
@@ -745,7 +749,7 @@ def _into_box(u: Array, held: _Held, A: Array, lo: Array, hi: Array) -> Array:
         return clipped
     out = np.minimum(np.maximum(u + F @ dz, lo), hi)
     # (a row outside at u or clipped may stay as far outside, to the rounding of C u)
-    allowed = np.maximum(np.maximum(C @ u, C @ clipped) - d, 0.0) + 16 * np.finfo(float).eps * (1.0 + np.abs(u).max())
+    allowed = np.maximum(np.maximum(Cu, C @ clipped) - d, 0.0) + 16 * np.finfo(float).eps * (1.0 + np.abs(u).max())
     return out if (C @ out - d <= allowed).all() else clipped
 
 

@@ -153,8 +153,8 @@ EQUIVALENT: dict[str, dict[str, str]] = {
         "qpctl.hqp.x__descend__mutmut_49": (
             "initial=1.0 -> 2.0 in t's inner min: the outer min(1.0, ...) caps it at 1 either way"
         ),
-        "qpctl.hqp.x__into_box__mutmut_39": '"ij,ij->i" -> "IJ,IJ->I": the same row norms (as x__level_problem__mutmut_117)',
-        "qpctl.hqp.x__into_box__mutmut_84": (
+        "qpctl.hqp.x__into_box__mutmut_46": '"ij,ij->i" -> "IJ,IJ->I": the same row norms (as x__level_problem__mutmut_117)',
+        "qpctl.hqp.x__into_box__mutmut_91": (
             "np.finfo(float) -> np.finfo(None): numpy reads None as float64, the same eps (with a "
             "DeprecationWarning only)"
         ),

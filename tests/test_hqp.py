@@ -1217,15 +1217,31 @@ def test_the_move_into_the_box_keeps_the_levels_own_rows_and_ignores_inactive_he
     assert np.abs(out - [1.0, 0.5 + KEEP_WEIGHT * delta / (2.0 + KEEP_WEIGHT)]).max() < 1e-12
 
 
-def test_a_move_into_the_box_that_pushes_a_held_row_out_gives_the_clip():
-    # the move that keeps the diagonal row raises u2 by about delta, past a held row that had
-    # delta / 2 of room: the clip, which leaves that row inside, is returned instead
+def test_the_move_into_the_box_stops_at_a_held_row_it_would_cross():
+    # the move that keeps the diagonal row would raise u2 by about delta, past a held row that
+    # has delta / 2 of room (fuzz case 27363: such a move was refused for the clip, which cost
+    # the level above 8e-15): the row is a constraint of the move, which stops at it
     delta = 1e-3
     u = np.array([1.0 + delta, 0.5])
     C = np.vstack([_DIAGONAL, [[0.0, 1.0]]])
     d = np.array([(_DIAGONAL @ u)[0], 0.5 + delta / 2])
     out = _into_box(u, _held_at(u, C, d), np.zeros((0, 2)), *_SQUARE)
-    assert out.tolist() == [1.0, 0.5]
+    assert np.abs(out - [1.0, 0.5 + delta / 2]).max() < 1e-12  # the clip: (1, 0.5)
+
+
+def test_a_move_into_the_box_that_pushes_a_held_row_out_gives_the_clip():
+    # u3 is held (free directions e1, e2); a held row (0, 1e-4, 1) / n is almost orthogonal to
+    # them (1e-4 < BOX_REACH), so not a constraint of the move, and the move's raise of u2 by
+    # about delta takes it past its room of delta 1e-4 / 2: the clip, which leaves u2, is returned
+    delta = 1e-3
+    u = np.array([1.0 + delta, 0.5, 0.0])
+    grazing = np.array([0.0, 1e-4, 1.0]) / np.hypot(1e-4, 1.0)
+    diagonal = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)
+    C = np.vstack([diagonal, grazing])
+    d = np.array([diagonal @ u, grazing @ u + 0.5e-4 * delta / np.hypot(1e-4, 1.0)])
+    box = (-np.ones(3), np.ones(3))
+    out = _into_box(u, _held_at(u, C, d, N=np.eye(3)[:, :2]), np.zeros((0, 3)), *box)
+    assert out.tolist() == [1.0, 0.5, 0.0]
 
 
 def test_a_move_into_the_box_the_free_directions_cannot_make_gives_the_clip():
