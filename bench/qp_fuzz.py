@@ -109,7 +109,12 @@ def replay(cases: list[int], seed: int) -> None:
 def main() -> None:
     if "--replay" in sys.argv:
         seed = int(sys.argv[sys.argv.index("--seed") + 1]) if "--seed" in sys.argv else 0
-        replay([int(a) for a in sys.argv[sys.argv.index("--replay") + 1:] if a.isdigit()], seed)
+        listed = sys.argv[sys.argv.index("--replay") + 1:]
+        cases = listed[:next((k for k, a in enumerate(listed) if a.startswith("--")), len(listed))]
+        if not cases or not all(a.isdigit() for a in cases):
+            print("qp_fuzz: --replay needs the case numbers (non-negative integers) to replay", file=sys.stderr)
+            sys.exit(2)
+        replay([int(a) for a in cases], seed)
         return
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
     n = int(args[0]) if args else 100_000
