@@ -166,11 +166,18 @@ def first_worse_level(levels, u, u_ref, scales, rtol: float = 1e-6, atol: float 
     far from their targets) hides in f a small row that one command meets and the other
     leaves at 1e-4, but not in the difference. A reference that gives up anything measurable
     at a level is lexicographically worse there, whatever it gains below (an ill-conditioned
-    hierarchy can trade 1e-14 of a level for 1e-5 of the next)."""
+    hierarchy can trade 1e-14 of a level for 1e-5 of the next).
+
+    It is also worse there when it leaves some row further outside than ``u`` does and none
+    nearer, each beyond the rounding of that row's slack (:func:`_dominated`): f_ref > f then
+    for any positive weights. The difference cannot show that when a large row's rounding
+    swamps it: fuzz case 68717's level 2 has a row of value 391 whose one ulp moves f by
+    2.3e-10, and the reference left two weak rows 1.4e-5 outside (3.5e-11 of f) where ``u``
+    meets them, and used that room at level 3."""
     for p, level in enumerate(levels):
         A, lower, upper, rho = _rows(level)
         diff, noise, w, w_ref = _difference(A, lower, upper, rho, u, u_ref)
-        if diff < -noise:
+        if diff < -noise or _dominated(A, lower, upper, u, u_ref):
             return None
         r, r_ref = float(np.sqrt(rho @ (w * w))), float(np.sqrt(rho @ (w_ref * w_ref)))
         if r > r_ref + atol * scales[p] + rtol * max(r, r_ref):
@@ -195,18 +202,36 @@ def exact_objective(level, u) -> Fraction:
     return total
 
 
-def _difference(A, lower, upper, rho, u, u_ref):
-    """f(u) - f(u_ref) for one level and a bound on its rounding error, and both slacks."""
+def _row_differences(A, lower, upper, u, u_ref):
+    """Both slacks w and w_ref of each row, w - w_ref (a (u - u_ref) where both lie on the same
+    side of the interval: accurate to the rounding of a du, not of a u) and a bound on each
+    difference's rounding, before the factor ROUNDING."""
     y, y_ref = A @ u, A @ u_ref
     w, w_ref = y - np.clip(y, lower, upper), y_ref - np.clip(y_ref, lower, upper)
     same = np.sign(w) == np.sign(w_ref)  # both above, both below, or both inside (0 - 0)
     du = u - u_ref
     dw = np.where(same & (w != 0), A @ du, w - w_ref)
-    sums = w + w_ref
     bound = np.abs(np.where(np.isfinite(lower), lower, np.where(np.isfinite(upper), upper, 0.0)))
     err = np.where(same, np.abs(A) @ np.abs(du), np.abs(A) @ np.maximum(np.abs(u), np.abs(u_ref)) + bound)
+    return w, w_ref, dw, err
+
+
+def _difference(A, lower, upper, rho, u, u_ref):
+    """f(u) - f(u_ref) for one level and a bound on its rounding error, and both slacks."""
+    w, w_ref, dw, err = _row_differences(A, lower, upper, u, u_ref)
+    sums = w + w_ref
     diff = float(np.sum(rho * dw * sums))
     return diff, ROUNDING * (float(np.sum(rho * err * np.abs(sums))) + abs(diff)), w, w_ref
+
+
+def _dominated(A, lower, upper, u, u_ref) -> bool:
+    """Whether ``u_ref`` leaves some row of the level further outside its interval than ``u``
+    does and none nearer, each beyond the rounding of that row's difference."""
+    w, w_ref, dw, err = _row_differences(A, lower, upper, u, u_ref)
+    # |w_ref| - |w|: -sign(w) (w - w_ref) on the same side (exact to err), else as computed
+    gap = np.where(np.sign(w) == np.sign(w_ref), -np.sign(w) * dw, np.abs(w_ref) - np.abs(w))
+    tol = ROUNDING * err
+    return bool((gap > tol).any() and not (gap < -tol).any())
 
 
 SIZES = (2, 3, 6, 7, 12)

@@ -388,6 +388,21 @@ def test_the_judge_sees_a_small_row_that_a_large_residual_hides():
     assert first_worse_level(levels, np.array([0.0, 200.0]), opt, scales) == 1  # ... not this
 
 
+def test_the_judge_sees_a_reference_worse_row_by_row_where_the_difference_cannot():
+    """Level 1: u1 + u2 = 1e4 (never met) and u3 <= 0; level 2: u3 = 1. The reference moves
+    along the big row (0.5, -0.5), which leaves its slack as it is but its rounding at 1.4e-14
+    times 2e4 in f, and leaves u3 <= 0 at 3e-6 (9e-12 of f) to gain 3e-6 at level 2: the
+    difference of f cannot tell, the rows can (fuzz case 68717). Ours is then not wrong at
+    level 2. A reference also nearer on the big row, by 1e-3, is not worse row by row, and ours
+    is wrong at level 2 against it."""
+    levels = [[equality("far", [[1.0, 1.0, 0.0]], [1e4]), interval("small", [[0.0, 0.0, 1.0]], [-np.inf], [0.0])],
+              [equality("b", [[0.0, 0.0, 1.0]], [1.0])]]
+    ours = np.zeros(3)
+    scales = [level_scale(lv, ours) for lv in levels]
+    assert first_worse_level(levels, ours, np.array([0.5, -0.5, 3e-6]), scales) is None
+    assert first_worse_level(levels, ours, np.array([0.5, -0.5 + 1e-3, 3e-6]), scales) == 2
+
+
 def test_the_exact_objective_settles_what_rounding_cannot():
     """Level 1: a row 1e8 from its target, weight 1, and u2 <= 0; u2 = 1e-9 adds 1e-18 to f,
     which is lost in f = 1e16 computed in floats but not in rationals."""
