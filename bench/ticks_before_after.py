@@ -3,9 +3,15 @@ one run, on the same replayed observations. Prints one JSON object.
 
     OPENBLAS_NUM_THREADS=1 python bench/ticks_before_after.py [REV] [--rounds 5]
 
+    OPENBLAS_NUM_THREADS=1 python bench/ticks_before_after.py [REV] --interleave [--passes 30]
+
 REV (default HEAD) is checked out into a temporary worktree. Each round runs one timing process
 per tree and task x mode, old and new alternating, so that a load that comes and goes falls on
-both alike; a figure is the median over every step of every round. ``ratio_to_analytic``: each
+both alike; a figure is the median over every step of every round. With ``--interleave`` the two
+trees' processes for a task x mode run side by side, each holding its controller's inputs, and
+replay the run in turn, one whole replay each (well under a second), ``--passes`` times: a
+machine whose speed drifts over minutes then slows both trees alike, where rounds of separate
+processes each caught it at another speed. ``ratio_to_analytic``: each
 mode's median over the analytic mode's of the same task and tree (issue bound: the corridor
 qp-mode tick at most 2.0 times the analytic tick); ``new_over_old``: the new tree's median over
 the old one's for the same mode (not slower: at most 1, within the noise the rounds show).
@@ -50,8 +56,12 @@ for name in scenarios:  # each tree simulates the same scenarios and replays wha
     shift = obs[-1].t + scn.dt if obs else 0.0
     obs += [observe(setup, t + shift, np.array([x, y, th]), np.array([v, w]), route)
             for t, x, y, th, v, w in zip(r["t"], r["x"], r["y"], r["theta"], r["v_op_raw"], r["omega_op_raw"])]
-us = step_times(replace(setup.controller, mode=mode), setup.robot, obs, repeats)
-print(json.dumps([float(x) for x in us]))
+config = replace(setup.controller, mode=mode)
+if repeats == 0:  # interleaved: one replay per line read, until the input ends
+    for _ in sys.stdin:
+        print(json.dumps([float(x) for x in step_times(config, setup.robot, obs, 1)]), flush=True)
+else:
+    print(json.dumps([float(x) for x in step_times(config, setup.robot, obs, repeats)]))
 """
 
 def _time(tree: Path, task: str, mode: str, scenarios) -> list[float]:
@@ -60,6 +70,26 @@ def _time(tree: Path, task: str, mode: str, scenarios) -> list[float]:
                                                                            "PYTHONPATH": str(tree),
                                                                            "PATH": "/usr/bin:/bin"})
     return json.loads(out.stdout)
+
+
+def _interleaved(trees: dict[str, Path], task: str, mode: str, scenarios, passes: int) -> dict[str, list[float]]:
+    env = {"OPENBLAS_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"}
+    procs = {tree: subprocess.Popen([sys.executable, "-c", TIMER, task, mode, "0", *scenarios], cwd=path,
+                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                                    env={**env, "PYTHONPATH": str(path)})
+             for tree, path in trees.items()}
+    times: dict[str, list[float]] = {tree: [] for tree in trees}
+    try:
+        for _ in range(passes):
+            for tree, proc in procs.items():
+                proc.stdin.write("go\n")
+                proc.stdin.flush()
+                times[tree] += json.loads(proc.stdout.readline())
+    finally:
+        for proc in procs.values():
+            proc.stdin.close()
+            proc.wait()
+    return times
 
 
 def main() -> None:
@@ -73,14 +103,22 @@ def main() -> None:
         try:
             times = {tree: {(task, mode): [] for task, (_, modes) in CASES.items() for mode in modes}
                      for tree in ("old", "new")}
-            for _ in range(rounds):
+            if "--interleave" in sys.argv:
+                passes = int(sys.argv[sys.argv.index("--passes") + 1]) if "--passes" in sys.argv else 30
+                for task, (scenarios, modes) in CASES.items():
+                    for mode in modes:
+                        got = _interleaved({"old": old, "new": REPO}, task, mode, scenarios, passes)
+                        for tree in ("old", "new"):
+                            times[tree][(task, mode)] += got[tree]
+            for _ in range(0 if "--interleave" in sys.argv else rounds):
                 for task, (scenarios, modes) in CASES.items():
                     for mode in modes:
                         for tree, path in (("old", old), ("new", REPO)):
                             times[tree][(task, mode)] += _time(path, task, mode, scenarios)
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(old)], cwd=REPO, check=False)
-    result = {"benchmark": "ticks_before_after", "rev": rev, "rounds": rounds}
+    result = {"benchmark": "ticks_before_after", "rev": rev,
+              **({"interleaved_passes": passes} if "--interleave" in sys.argv else {"rounds": rounds})}
     for task, (_, modes) in CASES.items():
         entry = {}
         for mode in modes:
