@@ -64,19 +64,20 @@ else:
     print(json.dumps([float(x) for x in step_times(config, setup.robot, obs, repeats)]))
 """
 
+def _env(tree: Path) -> dict[str, str]:
+    """A timing process's environment: one BLAS thread, imports from ``tree`` only."""
+    return {"OPENBLAS_NUM_THREADS": "1", "PYTHONPATH": str(tree), "PATH": "/usr/bin:/bin"}
+
+
 def _time(tree: Path, task: str, mode: str, scenarios) -> list[float]:
     out = subprocess.run([sys.executable, "-c", TIMER, task, mode, str(REPEATS), *scenarios], cwd=tree,
-                         capture_output=True, text=True, check=True, env={"OPENBLAS_NUM_THREADS": "1",
-                                                                           "PYTHONPATH": str(tree),
-                                                                           "PATH": "/usr/bin:/bin"})
+                         capture_output=True, text=True, check=True, env=_env(tree))
     return json.loads(out.stdout)
 
 
 def _interleaved(trees: dict[str, Path], task: str, mode: str, scenarios, passes: int) -> dict[str, list[float]]:
-    env = {"OPENBLAS_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"}
     procs = {tree: subprocess.Popen([sys.executable, "-c", TIMER, task, mode, "0", *scenarios], cwd=path,
-                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-                                    env={**env, "PYTHONPATH": str(path)})
+                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=_env(path))
              for tree, path in trees.items()}
     times: dict[str, list[float]] = {tree: [] for tree in trees}
     try:
@@ -96,6 +97,8 @@ def main() -> None:
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
     rev = args[0] if args else "HEAD"
     rounds = int(sys.argv[sys.argv.index("--rounds") + 1]) if "--rounds" in sys.argv else 5
+    interleave = "--interleave" in sys.argv
+    passes = int(sys.argv[sys.argv.index("--passes") + 1]) if "--passes" in sys.argv else 30
     with tempfile.TemporaryDirectory() as tmp:
         old = Path(tmp) / "old"
         subprocess.run(["git", "worktree", "add", "--detach", str(old), rev], cwd=REPO, check=True,
@@ -103,22 +106,21 @@ def main() -> None:
         try:
             times = {tree: {(task, mode): [] for task, (_, modes) in CASES.items() for mode in modes}
                      for tree in ("old", "new")}
-            if "--interleave" in sys.argv:
-                passes = int(sys.argv[sys.argv.index("--passes") + 1]) if "--passes" in sys.argv else 30
-                for task, (scenarios, modes) in CASES.items():
-                    for mode in modes:
+            for task, (scenarios, modes) in CASES.items():
+                for mode in modes:
+                    if interleave:
                         got = _interleaved({"old": old, "new": REPO}, task, mode, scenarios, passes)
-                        for tree in ("old", "new"):
-                            times[tree][(task, mode)] += got[tree]
-            for _ in range(0 if "--interleave" in sys.argv else rounds):
-                for task, (scenarios, modes) in CASES.items():
-                    for mode in modes:
-                        for tree, path in (("old", old), ("new", REPO)):
-                            times[tree][(task, mode)] += _time(path, task, mode, scenarios)
+                    else:  # old and new alternating, round after round
+                        got = {"old": [], "new": []}
+                        for _ in range(rounds):
+                            for tree, path in (("old", old), ("new", REPO)):
+                                got[tree] += _time(path, task, mode, scenarios)
+                    for tree in ("old", "new"):
+                        times[tree][(task, mode)] += got[tree]
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(old)], cwd=REPO, check=False)
     result = {"benchmark": "ticks_before_after", "rev": rev,
-              **({"interleaved_passes": passes} if "--interleave" in sys.argv else {"rounds": rounds})}
+              **({"interleaved_passes": passes} if interleave else {"rounds": rounds})}
     for task, (_, modes) in CASES.items():
         entry = {}
         for mode in modes:

@@ -6,6 +6,7 @@ Property tests run at least 2,000 examples each (the issue's floor for CI).
 from __future__ import annotations
 
 import os
+import warnings
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ import qpsolvers
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from qpctl.hqp import SOLVER_SPECS, SOLVERS, solve_hqp
+from qpctl.hqp import KEEP_WEIGHT, SOLVER_SPECS, SOLVERS, _descend, _Held, _into_box, solve_hqp
 from qpctl.robots import Limits
 from qpctl.task import Task, barrier_constraint, distance_constraint, equality, interval, stack, track
 
@@ -558,7 +559,6 @@ def test_a_row_whose_square_underflows_is_a_zero_row():
 # -- known answers for the cascade's paths and the result's fields ----------------------------
 
 import re  # noqa: E402
-import warnings  # noqa: E402
 
 import quadprog  # noqa: E402
 from qpsolvers.warnings import SparseConversionWarning  # noqa: E402
@@ -1199,7 +1199,6 @@ def test_a_level_above_the_last_keeps_no_slack_the_regularisation_bought(solver)
 # The cascade's two building blocks, on known answers: the move back into the box
 # (hqp._into_box) and the primal active-set descent of the polishes (hqp._descend). Through
 # solve_hqp their fallbacks only show on rare, ill-conditioned cases; here each gets one.
-from qpctl.hqp import KEEP_WEIGHT, _descend, _Held, _into_box  # noqa: E402
 
 _SQUARE = (-np.ones(2), np.ones(2))
 _DIAGONAL = np.array([[1.0, 1.0]]) / np.sqrt(2.0)
@@ -1320,8 +1319,6 @@ def test_the_descent_ends_at_its_first_whole_step():
 
 def test_a_row_the_descent_barely_approaches_neither_stops_it_nor_warns():
     # G d = 1e-309 against a gap of 1: the step to that row overflows to inf, and is not the first met
-    import warnings
-
     target = np.array([0.5, 0.0])
     f = lambda x: 0.5 * float((x - target) @ (x - target))  # noqa: E731
     with warnings.catch_warnings():
