@@ -77,6 +77,9 @@ def ramp(x: ArrayLike, x0: float, x1: float) -> float | Array:
     p = _finite(x0=x0, x1=x1)
     if p["x0"] == p["x1"]:
         raise ValueError("ramp needs x0 != x1")
+    if isinstance(x, float):  # a controller's feature, one value a tick: math costs less than numpy
+        t = min(max((x - p["x0"]) / (p["x1"] - p["x0"]), 0.0), 1.0)  # (NaN stays NaN, as np.clip keeps it)
+        return math.sin(0.5 * math.pi * t) ** 2
     # Clipping the normalised coordinate first makes the constant pieces exact: sin(0) = 0 and
     # sin(pi/2) = 1 in IEEE arithmetic.
     t = np.clip((np.asarray(x, dtype=float) - p["x0"]) / (p["x1"] - p["x0"]), 0.0, 1.0)
@@ -119,8 +122,10 @@ def interval_activation(
             "interval_activation needs lower < lower_safe <= upper_safe < upper, got "
             f"{lower}, {lower_safe}, {upper_safe}, {upper}"
         )
-    below = np.asarray(ramp(x, p["lower_safe"], p["lower"]))
-    above = np.asarray(ramp(x, p["upper_safe"], p["upper"]))
+    below, above = ramp(x, p["lower_safe"], p["lower"]), ramp(x, p["upper_safe"], p["upper"])
+    if isinstance(below, float):
+        return max(below, above)  # (a NaN x makes both NaN)
+    below, above = np.asarray(below), np.asarray(above)
     # The two ramps have disjoint supports (they only meet at 0 when lower_safe == upper_safe),
     # so the maximum is their sum; maximum keeps the [0, 1] bound obvious.
     return _as_output(np.maximum(below, above))

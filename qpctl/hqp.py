@@ -179,7 +179,8 @@ class _Stack:
         if len(tasks) == 1:
             t = tasks[0]
             return cls(t.A, t.lower, t.upper, t.weights, np.array(starts), tuple(names))
-        return cls(np.vstack([t.A for t in tasks]), np.concatenate([t.lower for t in tasks]),
+        # (a task's A is two-dimensional: concatenate is vstack without its per-array checks)
+        return cls(np.concatenate([t.A for t in tasks]), np.concatenate([t.lower for t in tasks]),
                    np.concatenate([t.upper for t in tasks]), np.concatenate([t.weights for t in tasks]),
                    np.array(starts), tuple(names))
 
@@ -188,13 +189,21 @@ class _Stack:
         """Each row's |a|^2 (the unit rows, their weights and the guarantee's scale read it)."""
         return np.einsum("ij,ij->i", self.A, self.A)
 
+    @cached_property
+    def _unit(self) -> tuple[Array, Array, Array, Array]:
+        """Every row at unit norm (bounds scaled alike), and which rows are not zero: computed
+        once for all levels, as the cascade reads most of them."""
+        norm = np.sqrt(self.square_norms)
+        live = norm > ZERO_ROW
+        if live.all():
+            return self.A / norm[:, None], self.lower / norm, self.upper / norm, live
+        norm = np.where(live, norm, 1.0)
+        return np.where(live[:, None], self.A / norm[:, None], 0.0), self.lower / norm, self.upper / norm, live
+
     def unit_rows(self, s: int, e: int) -> tuple[Array, Array, Array, Array]:
         """Rows s to e at unit norm (bounds scaled alike), and which rows are not zero."""
-        norm = np.sqrt(self.square_norms[s:e])
-        live = norm > ZERO_ROW
-        norm = np.where(live, norm, 1.0)
-        return (np.where(live[:, None], self.A[s:e] / norm[:, None], 0.0), self.lower[s:e] / norm,
-                self.upper[s:e] / norm, live)
+        A, lower, upper, live = self._unit
+        return A[s:e], lower[s:e], upper[s:e], live[s:e]
 
     def unit_weights(self, s: int, e: int, live: Array) -> Array:
         """The weights of rows s to e for those rows at unit norm, the largest 1 (the cascade)."""
@@ -322,6 +331,10 @@ class _Held:
         left them a rounding error outside, so that z = 0 stays feasible, plus HOLD_TOL."""
         y = A @ self.u
         up, dn = np.isfinite(upper), np.isfinite(lower)
+        if up.all() and dn.all():  # (the usual case: the masks would copy everything)
+            self._C += [A, -A]
+            self._d += [np.maximum(upper, y) + HOLD_TOL, -np.minimum(lower, y) + HOLD_TOL]
+            return
         self._C += [A[up], -A[dn]]
         self._d += [np.maximum(upper[up], y[up]) + HOLD_TOL, -np.minimum(lower[dn], y[dn]) + HOLD_TOL]
 
@@ -360,8 +373,8 @@ def _widely_spread(curvatures: Array, commands: int) -> bool:
     meet: the equivalences to the analytic blends hold at 1e-7)."""
     if commands >= POLISH_FROM:
         return True
-    c = curvatures[curvatures > FAINT_CURVATURE]
-    return bool(c.size) and float(c.min()) < POLISH_SPREAD * float(c.max())
+    c = [x for x in curvatures.tolist() if x > FAINT_CURVATURE]  # (a few: lists are faster)
+    return bool(c) and min(c) < POLISH_SPREAD * max(c)
 
 
 _BOX2 = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
@@ -411,9 +424,10 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
                        np.hstack([box, np.zeros((box.shape[0], k))])])
         h = np.concatenate([np.maximum(d - C @ u, 0.0), (hi_ - yi)[up], (yi - li)[dn], box_h])
     else:
-        G = np.vstack([CN, box]) if CN.shape[0] else box
+        G = np.concatenate([CN, box]) if CN.shape[0] else box
         h = np.concatenate([np.maximum(d - C @ u, 0.0), box_h]) if CN.shape[0] else box_h
-    held_rows = np.arange(G.shape[0]) < G.shape[0] - box.shape[0]
+    held_rows = np.zeros(G.shape[0], dtype=bool)
+    held_rows[:G.shape[0] - box.shape[0]] = True
     if N is not None:
         # rows at unit norm: a box row nearly orthogonal to the free directions (norm 1e-8) is
         # otherwise taken for a violated one by the solvers; a zero one constrains nothing
@@ -698,9 +712,10 @@ def _cascade(stack, has_eq, lo, hi, C0, d0, u, solver, fallback, regularisation,
         refusals += [f"level {p + 1}: {err}" for err in errors]
         cand = _into_box(held.u + step(x), held, A[live], lo, hi)
         w = stack.slack(cand)
-        if p and scale is None:
+        # (with no slack in the rows above, no residual above can have risen)
+        if p and scale is None and w[:s].any():
             scale = _guarantee_scale(stack, lo, hi)
-        if p and (raised := stack.residuals(w)[:p] > best[:p] * (1.0 + PRIORITY_REL) + scale[:p]).any():
+        if scale is not None and (raised := stack.residuals(w)[:p] > best[:p] * (1.0 + PRIORITY_REL) + scale[:p]).any():
             status = (f"truncated: level {p + 1}: {by}'s solution raises level {int(np.argmax(raised)) + 1}'s "
                       "residual beyond the guarantee")
             truncated = p + 1
@@ -732,7 +747,7 @@ def _into_box(u: Array, held: _Held, A: Array, lo: Array, hi: Array) -> Array:
     (fuzz case 27363). Kept only if no held row ends further outside than at u or clipped;
     else, or where quadprog finds no such move, the clip."""
     clipped = np.minimum(np.maximum(u, lo), hi)
-    if not (clipped != u).any():
+    if clipped.tolist() == u.tolist():  # (lists compare faster than arrays this small)
         return clipped
     F = np.eye(u.size) if held.N is None else held.N
     C, d = held.rows()
@@ -777,7 +792,7 @@ def _guarantee_scale(stack: _Stack, lo: Array, hi: Array) -> Array:
     u, so the guarantee's absolute part is too), plus what rows of norm below ZERO_ROW (held
     as zero rows, holding nothing) may move."""
     scale = np.sqrt(np.add.reduceat(stack.rho * stack.square_norms, stack.starts))
-    reach = max(1.0, float(np.abs(lo).max(initial=0.0)), float(np.abs(hi).max(initial=0.0)))
+    reach = max(1.0, *map(abs, lo.tolist()), *map(abs, hi.tolist()))
     return PRIORITY_ABS * scale + ZERO_ROW * np.sqrt(np.add.reduceat(stack.rho, stack.starts)) * reach
 
 
@@ -823,7 +838,7 @@ def _separable(level: tuple[Array, Array, Array, Array]) -> tuple[Array, Array] 
     # (lists compare faster than arrays this small; one nonzero in each row, and as many
     # nonzeros as rows, is one nonzero per row)
     # (a row whose entry is below ZERO_ROW is a zero row: its square can underflow to 0)
-    if l_.tolist() != h_.tolist() or np.count_nonzero(A) != A.shape[0] or not (abs(A).max(axis=1) > ZERO_ROW).all():
+    if np.count_nonzero(A) != A.shape[0] or l_.tolist() != h_.tolist() or not (abs(A).max(axis=1) > ZERO_ROW).all():
         return None
     # with one nonzero a per row, A' (rho b) and (A * A)' rho are those per-column sums, scaled
     # so that the largest curvature is 1 whatever the rows' size (the regularisation's scale)

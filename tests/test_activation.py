@@ -288,6 +288,17 @@ def test_vectorised_matches_scalar(name, data):
     assert np.allclose(y, np.vectorize(lambda x: case.f(float(x)))(xs), rtol=0, atol=1e-15)
 
 
+def test_a_float_and_a_0d_array_give_the_same_ramp_and_interval_weight():
+    """The float path (math) and the array path (numpy) agree, NaN included."""
+    for x in (-0.5, 0.0, 0.3, 1.0, 1.7, 2.0, 2.5, math.nan):
+        for args in ((0.0, 2.0), (2.0, 0.0)):
+            a, b = ramp(x, *args), ramp(np.array(x), *args)
+            assert isinstance(a, float) and isinstance(b, float)
+            assert a == b or (math.isnan(a) and math.isnan(b))
+        a, b = interval_activation(x, 0.0, 0.5, 1.5, 2.0), interval_activation(np.array(x), 0.0, 0.5, 1.5, 2.0)
+        assert isinstance(a, float) and (a == b or (math.isnan(a) and math.isnan(b)))
+
+
 def test_ramp_half_cosine_formula():
     x = np.linspace(0.0, 2.0, 9)
     assert np.allclose(ramp(x, 0.0, 2.0), (1 - np.cos(np.pi * x / 2.0)) / 2)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -101,12 +102,13 @@ class Unicycle:
         The chord of the arc is v dt sinc(omega dt / 2) along theta + omega dt / 2: the same as
         (v / omega)(sin theta_1 - sin theta, ...) but without its cancellation for tiny omega.
         """
-        x, y, th = np.asarray(state, dtype=float)
+        x, y, th = (float(c) for c in state)  # (math on floats: numpy costs more on three numbers)
         v, w = float(u[0]), float(u[1])
         half = 0.5 * w * dt
-        chord = v * dt * np.sinc(half / np.pi)
+        a = math.pi * (half / math.pi)  # np.sinc(half / pi) as numpy computes it, on a float
+        chord = v * dt * (math.sin(a) / a if a else 1.0)
         mid = th + half
-        return np.array([x + chord * np.cos(mid), y + chord * np.sin(mid), wrap_angle(th + w * dt)])
+        return np.array([x + chord * math.cos(mid), y + chord * math.sin(mid), wrap_angle(th + w * dt)])
 
     def joystick(self, state: ArrayLike, axes: ArrayLike) -> Array:
         u = scaled_axes(axes, self.limits.u_min, self.limits.u_max)
