@@ -92,39 +92,48 @@ def disc_clearance(footprint: Footprint, centres: ArrayLike, radii: ArrayLike,
     first order), so the gradient in the twist is (-n_x, -n_y, n_x c_y - n_y c_x): for the
     unicycle, (-n_x, n_x c_y - n_y c_x) in (v, omega).
     """
-    corners = footprint.corners()
-    lo, hi = corners.min(axis=0), corners.max(axis=0)  # an axis-aligned rectangle in F_r
+    x_lo, y_lo, x_hi, y_hi = footprint.bounds()  # an axis-aligned rectangle in F_r
     C = np.atleast_2d(np.asarray(centres, dtype=float)).reshape(-1, 2)
-    r = np.broadcast_to(np.asarray(radii, dtype=float), (len(C),))
-    near = np.clip(C, lo, hi)
-    inside = np.all((C > lo) & (C < hi), axis=1)
+    # (column by column: numpy's reductions and broadcasts over a two-wide axis cost ten times
+    # the arithmetic, on the laser's hundreds of points every tick)
+    cx, cy = C[:, 0], C[:, 1]
+    r = np.asarray(radii, dtype=float)
+    if r.ndim:
+        r = np.broadcast_to(r, (len(C),))
+    px, py = np.minimum(np.maximum(cx, x_lo), x_hi), np.minimum(np.maximum(cy, y_lo), y_hi)
+    inside = (cx > x_lo) & (cx < x_hi) & (cy > y_lo) & (cy < y_hi)
     # a centre inside the footprint: the nearest point is on the nearest side, the distance negated
-    to_side = np.column_stack([C[:, 0] - lo[0], hi[0] - C[:, 0], C[:, 1] - lo[1], hi[1] - C[:, 1]])
-    side = np.argmin(to_side, axis=1)
     for k in np.flatnonzero(inside):
-        near[k] = C[k]
-        axis, bound = divmod(int(side[k]), 2)
-        near[k, axis] = (lo if bound == 0 else hi)[axis]
-    gap = C - near
-    dist = np.hypot(gap[:, 0], gap[:, 1])
-    normal = np.where(dist[:, None] > 0, gap / np.where(dist > 0, dist, 1.0)[:, None], [1.0, 0.0])
+        x, y = float(cx[k]), float(cy[k])
+        to_side = [x - x_lo, x_hi - x, y - y_lo, y_hi - y]
+        axis, bound = divmod(to_side.index(min(to_side)), 2)  # (the first of equals, as argmin)
+        px[k], py[k] = x, y
+        (px, py)[axis][k] = ((x_lo, y_lo) if bound == 0 else (x_hi, y_hi))[axis]
+    gx, gy = cx - px, cy - py
+    dist = np.hypot(gx, gy)
+    apart = dist > 0
+    safe = np.where(apart, dist, 1.0)
     sign = np.where(inside, -1.0, 1.0)
-    normal = sign[:, None] * normal
-    d = sign * dist - r
-    grad = np.column_stack([-normal[:, 0], -normal[:, 1], normal[:, 0] * C[:, 1] - normal[:, 1] * C[:, 0]]) @ planar
-    return DiscClearance(d, grad, normal)
+    normal = np.empty((len(C), 2))
+    normal[:, 0], normal[:, 1] = sign * np.where(apart, gx / safe, 1.0), sign * np.where(apart, gy / safe, 0.0)
+    nx, ny = normal[:, 0], normal[:, 1]
+    rate = np.empty((len(C), 3))
+    rate[:, 0], rate[:, 1], rate[:, 2] = -nx, -ny, nx * cy - ny * cx
+    return DiscClearance(sign * dist - r, rate @ planar, normal)
 
 
 def footprint_distance(footprint: Footprint, points: ArrayLike) -> Array:
     """(n,) signed distance of ``points`` (n, 2, robot frame) to the footprint rectangle,
     negative inside: :func:`disc_clearance`'s d for discs of radius 0, without the rates (what a
     memory of hundreds of laser returns needs every tick)."""
-    corners = footprint.corners()
-    lo, hi = corners.min(axis=0), corners.max(axis=0)
+    x_lo, y_lo, x_hi, y_hi = footprint.bounds()
     P = np.atleast_2d(np.asarray(points, dtype=float)).reshape(-1, 2)
-    out = np.maximum(np.maximum(lo - P, P - hi), 0.0)
-    depth = np.minimum(np.min(P - lo, axis=1), np.min(hi - P, axis=1))  # > 0 strictly inside
-    return np.where(depth > 0, -depth, np.hypot(out[:, 0], out[:, 1]))
+    x, y = P[:, 0], P[:, 1]  # (column by column, as in disc_clearance)
+    below_x, above_x, below_y, above_y = x - x_lo, x_hi - x, y - y_lo, y_hi - y
+    out_x = np.maximum(np.maximum(-below_x, -above_x), 0.0)
+    out_y = np.maximum(np.maximum(-below_y, -above_y), 0.0)
+    depth = np.minimum(np.minimum(below_x, below_y), np.minimum(above_x, above_y))  # > 0 strictly inside
+    return np.where(depth > 0, -depth, np.hypot(out_x, out_y))
 
 
 def nearest_in_sectors(footprint: Footprint, points: ArrayLike, reach: float, sectors: int = 24,

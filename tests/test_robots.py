@@ -13,7 +13,7 @@ from scipy.optimize import linprog
 
 from qpctl.frames import ROBOT_JACOBIAN, wrap_angle
 from qpctl.hqp import solve_hqp
-from qpctl.robots import Limits
+from qpctl.robots import Footprint, Limits
 from qpctl.robots import ROBOTS, Bicycle, Level0, Omnidirectional, PlanarArm, RobotModel, Unicycle, make_robot
 from qpctl.robots.braking import braking_speed
 from qpctl.task import interval, track
@@ -563,3 +563,12 @@ def test_bad_parameters_are_refused():
         Unicycle().joystick(None, [np.nan, 0.0])
     with pytest.raises(ValueError):
         Bicycle().integrate([0, 0, 0, 1.5], [1.0, 1.0], 0.1)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(0.1, 3.0), st.floats(0.1, 3.0), st.floats(-1.0, 4.0))
+def test_footprint_bounds_are_its_corners_extremes(length, width, axle_from_rear):
+    """The clearances read the rectangle from bounds(); it must be the corners' own box."""
+    fp = Footprint(length, width, axle_from_rear)
+    c = fp.corners()
+    assert fp.bounds() == (c[:, 0].min(), c[:, 1].min(), c[:, 0].max(), c[:, 1].max())

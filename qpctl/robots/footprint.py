@@ -25,3 +25,9 @@ class Footprint:
         rear = -self.axle_from_rear
         half = self.width / 2
         return np.array([[front, half], [front, -half], [rear, -half], [rear, half]])
+
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(x_lo, y_lo, x_hi, y_hi): the rectangle's extremes in the robot frame, the corners'
+        least and greatest coordinates (as floats: the clearances read them every tick)."""
+        front, rear, half = self.length - self.axle_from_rear, -self.axle_from_rear, self.width / 2
+        return min(front, rear), min(half, -half), max(front, rear), max(half, -half)
