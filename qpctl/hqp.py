@@ -427,10 +427,13 @@ def _level_problem(A, l_, h_, rho, held: _Held, lo, hi, regularisation, diagonal
         G = np.concatenate([CN, box]) if CN.shape[0] else box
         h = np.concatenate([np.maximum(d - C @ u, 0.0), box_h]) if CN.shape[0] else box_h
     held_rows = np.zeros(G.shape[0], dtype=bool)
-    held_rows[:G.shape[0] - box.shape[0]] = True
+    held_rows[:G.shape[0] - box.shape[0]] = True  # (the box's rows come last)
     if N is not None:
         # rows at unit norm: a box row nearly orthogonal to the free directions (norm 1e-8) is
-        # otherwise taken for a violated one by the solvers; a zero one constrains nothing
+        # otherwise taken for a violated one by the solvers; a zero one constrains nothing.
+        # (einsum's sums depend on G's memory alignment: G filled in place instead of stacked
+        # changed the norms in the last bit, and 25 of the fuzz's 101,500 results, one level's
+        # residual by 7e-6: rerun the fuzz after changing how G is built)
         norm = np.sqrt(np.einsum("ij,ij->i", G, G))
         live = norm > 1e-12
         G, h, held_rows = G[live] / norm[live, None], h[live] / norm[live], held_rows[live]
@@ -553,7 +556,7 @@ def _descend(x, G, h, f, step) -> Array:
     return x
 
 
-def _hold(held: _Held, A, l_, h_) -> None:
+def _hold(held: _Held, A, l_, h_, live) -> None:
     """Hold a level at its optimum (rows at unit norm): its equality rows exactly, by
     elimination, and so its interval rows left outside their interval by more than
     OUTSIDE_SLACK (their value is then unique over the level's optimal set: the slacks' least
@@ -563,8 +566,8 @@ def _hold(held: _Held, A, l_, h_) -> None:
     way an interval row is a slab at least h - l wide, never the sliver an equality held as
     two inequalities is. A row held outside its interval as the inequality a u <= y made
     that sliver with the box or another such row: quadprog and daqp then called the next
-    level's constraints inconsistent although z = 0 meets them."""
-    live = A.any(axis=1)
+    level's constraints inconsistent although z = 0 meets them. ``live``: the rows that are not
+    zero rows (:meth:`_Stack.unit_rows`)."""
     y = A @ held.u
     outside = np.abs(y - np.minimum(np.maximum(y, l_), h_)) > OUTSIDE_SLACK
     eq = live & ((l_ == h_) | outside)
@@ -678,7 +681,7 @@ def _cascade(stack, has_eq, lo, hi, C0, d0, u, solver, fallback, regularisation,
             if trace is not None:  # what a plain cascade would solve here, for the benchmarks' floor
                 trace.append(_level_problem(A, l_, h_, stack.unit_weights(s, e, live), held, lo, hi,
                                             regularisation)[:4] + (False,))
-            _hold(held, A, l_, h_)
+            _hold(held, A, l_, h_, live)
             primal.append(_NO_PRIMAL)
             solved_by.append("held")
             continue
@@ -726,7 +729,7 @@ def _cascade(stack, has_eq, lo, hi, C0, d0, u, solver, fallback, regularisation,
         solved_by.append(by)
         if p < last:
             best[p] = float(np.sqrt(stack.rho[s:e] @ (w_u[s:e] * w_u[s:e])))
-            _hold(held, A, l_, h_)
+            _hold(held, A, l_, h_, live)
     solved_by += [""] * (last + 1 - len(solved_by))
     return HQPResult(u, stack.results(w_u), status, spent, tuple(primal), truncated_at=truncated,
                      solved_by=tuple(solved_by), fallbacks=tuple(refusals))
@@ -749,11 +752,15 @@ def _into_box(u: Array, held: _Held, A: Array, lo: Array, hi: Array) -> Array:
     clipped = np.minimum(np.maximum(u, lo), hi)
     if clipped.tolist() == u.tolist():  # (lists compare faster than arrays this small)
         return clipped
-    F = np.eye(u.size) if held.N is None else held.N
     C, d = held.rows()
     Cu = C @ u
-    M = np.vstack([C[Cu - d > -HOLD_TOL], A]) @ F
-    G = np.vstack([F, -F, C @ F])
+    M = np.concatenate([C[Cu - d > -HOLD_TOL], A])
+    if held.N is None:
+        F = np.eye(u.size)
+        G = np.concatenate([F, -F, C])
+    else:  # (the rows in the free directions)
+        F = held.N
+        M, G = M @ F, np.concatenate([F, -F, C @ F])
     h = np.concatenate([hi - u, u - lo, np.maximum(d - Cu, 0.0)])
     norm = np.sqrt(np.einsum("ij,ij->i", G, G))
     live = norm > BOX_REACH

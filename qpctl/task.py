@@ -44,14 +44,15 @@ class Task:
         given = self.weights is not None
         w = _row_vector(self.weights, k) if given else np.ones(k)
         # as few passes as possible: tasks are built every control tick, and these checks
-        # cost more than the solve of a small level when written one test per property
-        if not math.isfinite(A.sum() + w.sum() if given else A.sum()):
+        # cost more than the solve of a small level when written one test per property (the
+        # ufuncs' reduce directly: the ndarray methods wrap it in Python)
+        if not math.isfinite(_sum(A.ravel()) + _sum(w) if given else _sum(A.ravel())):
             raise ValueError(f"task {self.name}: A and the weights must be finite")
-        if not (lo <= hi).all():
+        if not _all(lo <= hi):
             raise ValueError(f"task {self.name}: need lower <= upper, no NaN")
-        if not (math.isfinite(lo.sum()) or math.isfinite(hi.sum()) or (np.isfinite(lo) | np.isfinite(hi)).all()):
+        if not (math.isfinite(_sum(lo)) or math.isfinite(_sum(hi)) or _all(np.isfinite(lo) | np.isfinite(hi))):
             raise ValueError(f"task {self.name}: a row needs at least one finite bound")
-        if given and k and not w.min() > 0:
+        if given and k and not _min(w) > 0:
             raise ValueError(f"task {self.name}: weights must be positive and finite")
         object.__setattr__(self, "A", A)
         object.__setattr__(self, "lower", lo)
@@ -66,6 +67,9 @@ class Task:
         """Signed distance of each row's A u from its interval (0 inside): the optimal slack."""
         y = self.A @ np.asarray(u, dtype=float)
         return y - np.clip(y, self.lower, self.upper)
+
+
+_sum, _all, _min = np.add.reduce, np.logical_and.reduce, np.minimum.reduce
 
 
 def _row_vector(x: ArrayLike, k: int) -> Array:

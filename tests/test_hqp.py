@@ -182,14 +182,23 @@ def test_unknown_solver_is_refused():
 
 
 def test_task_validation():
-    with pytest.raises(ValueError):
-        Task("bad", [[1.0, 0.0]], [1.0], [0.0])
-    with pytest.raises(ValueError):
-        Task("bad", [[1.0, 0.0]], [-np.inf], [np.inf])
-    with pytest.raises(ValueError):
-        Task("bad", [[np.nan, 0.0]], [0.0], [0.0])
-    with pytest.raises(ValueError):
-        Task("bad", [[1.0, 0.0]], [0.0], [0.0], weights=[0.0])
+    """Each bad task is refused with the message that names its fault, wherever the bad row is."""
+    two = [[1.0, 0.0], [0.0, 1.0]]
+    for bad, message in [
+        (lambda: Task("bad", [[1.0, 0.0]], [1.0], [0.0]), "need lower <= upper"),
+        (lambda: Task("bad", two, [0.0, np.nan], [1.0, 1.0]), "need lower <= upper"),
+        (lambda: Task("bad", [[1.0, 0.0]], [-np.inf], [np.inf]), "at least one finite bound"),
+        (lambda: Task("bad", two, [0.0, -np.inf], [1.0, np.inf]), "at least one finite bound"),
+        (lambda: Task("bad", [[np.nan, 0.0]], [0.0], [0.0]), "must be finite"),
+        (lambda: Task("bad", [[1.0, 0.0], [0.0, np.inf]], [0.0, 0.0], [0.0, 0.0]), "must be finite"),
+        (lambda: Task("bad", two, [0.0, 0.0], [0.0, 0.0], weights=[1.0, np.inf]), "must be finite"),
+        (lambda: Task("bad", [[1.0, 0.0]], [0.0], [0.0], weights=[0.0]), "weights must be positive"),
+        (lambda: Task("bad", two, [0.0, 0.0], [0.0, 0.0], weights=[1.0, -2.0]), "weights must be positive"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            bad()
+    ok = Task("ok", two, [0.0, -np.inf], [np.inf, 1.0], weights=[1.0, 2.0])  # one finite side per row is enough
+    assert ok.rows == 2 and ok.weights.tolist() == [1.0, 2.0]
 
 
 def test_distance_and_barrier_constraints():
