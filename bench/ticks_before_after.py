@@ -3,7 +3,7 @@ one run, on the same replayed observations. Prints one JSON object.
 
     OPENBLAS_NUM_THREADS=1 python bench/ticks_before_after.py [REV] [--rounds 5]
 
-    OPENBLAS_NUM_THREADS=1 python bench/ticks_before_after.py [REV] --interleave [--passes 30]
+    OPENBLAS_NUM_THREADS=1 python bench/ticks_before_after.py [REV] --interleave [--passes 30] [--only TASK]
 
 REV (default HEAD) is checked out into a temporary worktree. Each round runs one timing process
 per tree and task x mode, old and new alternating, so that a load that comes and goes falls on
@@ -11,7 +11,7 @@ both alike; a figure is the median over every step of every round. With ``--inte
 trees' processes for a task x mode run side by side, each holding its controller's inputs, and
 replay the run in turn, one whole replay each (well under a second), ``--passes`` times: a
 machine whose speed drifts over minutes then slows both trees alike, where rounds of separate
-processes each caught it at another speed. ``ratio_to_analytic``: each
+processes each caught it at another speed. ``--only`` times one task of ``CASES``. ``ratio_to_analytic``: each
 mode's median over the analytic mode's of the same task and tree (issue bound: the corridor
 qp-mode tick at most 2.0 times the analytic tick); ``new_over_old``: the new tree's median over
 the old one's for the same mode (not slower: at most 1, within the noise the rounds show).
@@ -94,19 +94,26 @@ def _interleaved(trees: dict[str, Path], task: str, mode: str, scenarios, passes
 
 
 def main() -> None:
-    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    valued = {"--rounds", "--passes", "--only"}  # (their values are not the revision)
+    argv = sys.argv[1:]
+    args = [a for k, a in enumerate(argv) if not a.startswith("--") and (k == 0 or argv[k - 1] not in valued)]
     rev = args[0] if args else "HEAD"
     rounds = int(sys.argv[sys.argv.index("--rounds") + 1]) if "--rounds" in sys.argv else 5
     interleave = "--interleave" in sys.argv
     passes = int(sys.argv[sys.argv.index("--passes") + 1]) if "--passes" in sys.argv else 30
+    only = sys.argv[sys.argv.index("--only") + 1] if "--only" in sys.argv else None
+    if only is not None and only not in CASES:
+        print(f"ticks_before_after: --only takes one of {', '.join(CASES)}", file=sys.stderr)
+        sys.exit(2)
+    cases = {task: spec for task, spec in CASES.items() if only in (None, task)}
     with tempfile.TemporaryDirectory() as tmp:
         old = Path(tmp) / "old"
         subprocess.run(["git", "worktree", "add", "--detach", str(old), rev], cwd=REPO, check=True,
                        capture_output=True)
         try:
-            times = {tree: {(task, mode): [] for task, (_, modes) in CASES.items() for mode in modes}
+            times = {tree: {(task, mode): [] for task, (_, modes) in cases.items() for mode in modes}
                      for tree in ("old", "new")}
-            for task, (scenarios, modes) in CASES.items():
+            for task, (scenarios, modes) in cases.items():
                 for mode in modes:
                     if interleave:
                         got = _interleaved({"old": old, "new": REPO}, task, mode, scenarios, passes)
@@ -121,7 +128,7 @@ def main() -> None:
             subprocess.run(["git", "worktree", "remove", "--force", str(old)], cwd=REPO, check=False)
     result = {"benchmark": "ticks_before_after", "rev": rev,
               **({"interleaved_passes": passes} if interleave else {"rounds": rounds})}
-    for task, (_, modes) in CASES.items():
+    for task, (_, modes) in cases.items():
         entry = {}
         for mode in modes:
             med = {tree: float(np.median(times[tree][(task, mode)])) for tree in ("old", "new")}

@@ -7,6 +7,7 @@ Robot frame F_r: x forward, y left, z up, origin at the axle midpoint. A camera 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -68,15 +69,20 @@ class Mount:
     def rotation(self) -> Array:
         return mount_rotation(self.theta)
 
-    def twist_matrix(self) -> Array:
-        """cWr of (3.3), with ctr = -cRr rtc and rtc = (l, w, 0)."""
+    @cached_property
+    def _twist(self) -> Array:
+        # (a mount does not move on the robot: its twist matrix is computed once, not every tick)
         R = self.rotation
         return twist_transform(R, -R @ np.array([self.l, self.w, 0.0]))
+
+    def twist_matrix(self) -> Array:
+        """cWr of (3.3), with ctr = -cRr rtc and rtc = (l, w, 0)."""
+        return self._twist.copy()
 
     def jacobian(self, twist: Array = ROBOT_JACOBIAN) -> Array:
         """6 x m map from u to the sensor twist, cWr rJr (6.7): ``twist`` is the robot's rJr
         (6 x m, u -> its body twist; the unicycle's (v, omega) by default)."""
-        return self.twist_matrix() @ twist
+        return self._twist @ twist
 
     def velocity(self, v: float, omega: float) -> tuple[float, float, float]:
         """(c_vx, c_vz, c_omega_y) of (3.5); the other components of (3.4) are zero."""

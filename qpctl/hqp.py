@@ -55,7 +55,7 @@ import time
 import warnings
 from contextlib import contextmanager, nullcontext, redirect_stdout
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Sequence
 
 import numpy as np
@@ -812,13 +812,21 @@ def _warm_start(warm: Sequence[Array], p: int, held: _Held, size: int) -> Array 
     return np.concatenate([du if held.N is None else held.N.T @ du, warm[p][n:]])
 
 
+@lru_cache(maxsize=16)
+def _no_rows(n: int) -> tuple[Array, Array]:
+    """No coupled rows for n commands (read-only: shared by every call)."""
+    C, d = np.zeros((0, n)), np.zeros(0)
+    C.flags.writeable = d.flags.writeable = False
+    return C, d
+
+
 def _level0_rows(coupled, n: int) -> tuple[Array, Array]:
     """The coupled rows of level 0 at unit norm (none: empty)."""
     if coupled is None:
-        return np.zeros((0, n)), np.zeros(0)
+        return _no_rows(n)
     G, h = np.atleast_2d(np.asarray(coupled[0], dtype=float)), np.atleast_1d(np.asarray(coupled[1], dtype=float))
     if G.size == 0:
-        return np.zeros((0, n)), np.zeros(0)
+        return _no_rows(n)
     if G.shape != (h.size, n) or not (np.isfinite(G).all() and np.isfinite(h).all()):
         raise ValueError(f"coupled rows of level 0: need a finite G of shape (k, {n}) and h of shape (k,)")
     norm = np.linalg.norm(G, axis=1)
