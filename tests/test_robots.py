@@ -572,3 +572,12 @@ def test_footprint_bounds_are_its_corners_extremes(length, width, axle_from_rear
     fp = Footprint(length, width, axle_from_rear)
     c = fp.corners()
     assert fp.bounds() == (c[:, 0].min(), c[:, 1].min(), c[:, 0].max(), c[:, 1].max())
+
+
+def test_unicycle_integration_of_a_non_finite_heading_or_rate_is_nan_not_an_error():
+    """The math on floats raises where numpy gave NaN: the integration keeps numpy's answer."""
+    robot = Unicycle()
+    for state, u in (([0.0, 0.0, np.inf], [0.5, 0.1]), ([0.0, 0.0, 0.0], [0.5, -np.inf]), ([0.0, 0.0, np.nan], [0.5, 0.1])):
+        assert np.isnan(robot.integrate(state, u, 0.05)).all()
+    assert np.array_equal(robot.integrate([np.inf, 1.0, 0.0], [0.5, 0.0], 0.1), [np.inf, 1.0, 0.0])
+    assert np.array_equal(robot.integrate([1.0, 2.0, 0.5], [0.0, 0.0], 0.1), [1.0, 2.0, 0.5])

@@ -106,9 +106,12 @@ class Unicycle:
         v, w = float(u[0]), float(u[1])
         half = 0.5 * w * dt
         a = math.pi * (half / math.pi)  # np.sinc(half / pi) as numpy computes it, on a float
-        chord = v * dt * (math.sin(a) / a if a else 1.0)
         mid = th + half
-        return np.array([x + chord * math.cos(mid), y + chord * math.sin(mid), wrap_angle(th + w * dt)])
+        try:
+            chord = v * dt * (math.sin(a) / a if a else 1.0)
+            return np.array([x + chord * math.cos(mid), y + chord * math.sin(mid), wrap_angle(th + w * dt)])
+        except ValueError:  # an infinite heading or rate: NaN, as numpy gives, where math raises
+            return np.full(3, np.nan)
 
     def joystick(self, state: ArrayLike, axes: ArrayLike) -> Array:
         u = scaled_axes(axes, self.limits.u_min, self.limits.u_max)
