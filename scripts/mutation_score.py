@@ -121,7 +121,7 @@ EQUIVALENT: dict[str, dict[str, str]] = {
         ),
     },
     "qpctl/hqp.py": {
-        "qpctl.hqp.x__level_problem__mutmut_117": '"ij,ij->i" -> "IJ,IJ->I": einsum labels are any letters, the same row-wise dot product',
+        "qpctl.hqp.x__level_problem__mutmut_121": '"ij,ij->i" -> "IJ,IJ->I": einsum labels are any letters, the same row-wise dot product',
         "qpctl.hqp.x__level_problem__mutmut_34": (
             "k = 0 if diagonal ... -> always count_nonzero(l != h): a diagonal is passed only for a "
             "level _separable accepted, all of whose rows have l == h, so the count is 0 anyway"
@@ -153,7 +153,7 @@ EQUIVALENT: dict[str, dict[str, str]] = {
         "qpctl.hqp.x__descend__mutmut_49": (
             "initial=1.0 -> 2.0 in t's inner min: the outer min(1.0, ...) caps it at 1 either way"
         ),
-        "qpctl.hqp.x__into_box__mutmut_46": '"ij,ij->i" -> "IJ,IJ->I": the same row norms (as x__level_problem__mutmut_117)',
+        "qpctl.hqp.x__into_box__mutmut_47": '"ij,ij->i" -> "IJ,IJ->I": the same row norms (as x__level_problem__mutmut_121)',
         "qpctl.hqp.x__into_box__mutmut_91": (
             "np.finfo(float) -> np.finfo(None): numpy reads None as float64, the same eps (with a "
             "DeprecationWarning only)"
