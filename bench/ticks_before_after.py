@@ -98,10 +98,14 @@ def main() -> None:
     argv = sys.argv[1:]
     args = [a for k, a in enumerate(argv) if not a.startswith("--") and (k == 0 or argv[k - 1] not in valued)]
     rev = args[0] if args else "HEAD"
-    rounds = int(sys.argv[sys.argv.index("--rounds") + 1]) if "--rounds" in sys.argv else 5
+    given = {flag: argv[argv.index(flag) + 1] if argv.index(flag) + 1 < len(argv) else ""
+             for flag in valued if flag in argv}
+    if not all(given.get(flag, "1").isdigit() and int(given.get(flag, "1")) > 0 for flag in ("--rounds", "--passes")):
+        print("ticks_before_after: --rounds and --passes take a positive integer", file=sys.stderr)
+        sys.exit(2)
+    rounds, passes = int(given.get("--rounds", 5)), int(given.get("--passes", 30))
     interleave = "--interleave" in sys.argv
-    passes = int(sys.argv[sys.argv.index("--passes") + 1]) if "--passes" in sys.argv else 30
-    only = sys.argv[sys.argv.index("--only") + 1] if "--only" in sys.argv else None
+    only = given.get("--only")
     if only is not None and only not in CASES:
         print(f"ticks_before_after: --only takes one of {', '.join(CASES)}", file=sys.stderr)
         sys.exit(2)

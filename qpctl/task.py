@@ -21,6 +21,9 @@ from .frames import PLANAR_ROWS, ROBOT_JACOBIAN, Mount
 Array = NDArray[np.float64]
 
 
+_sum, _all, _min = np.add.reduce, np.logical_and.reduce, np.minimum.reduce  # (Task's checks)
+
+
 @dataclass(frozen=True)
 class Task:
     """Rows ``lower <= A u <= upper`` with per-row ``weights`` > 0 on their slacks.
@@ -67,9 +70,6 @@ class Task:
         """Signed distance of each row's A u from its interval (0 inside): the optimal slack."""
         y = self.A @ np.asarray(u, dtype=float)
         return y - np.clip(y, self.lower, self.upper)
-
-
-_sum, _all, _min = np.add.reduce, np.logical_and.reduce, np.minimum.reduce
 
 
 def _row_vector(x: ArrayLike, k: int) -> Array:
