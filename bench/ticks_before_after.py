@@ -7,11 +7,13 @@ one run, on the same replayed observations. Prints one JSON object.
 
 REV (default HEAD) is checked out into a temporary worktree. Each round runs one timing process
 per tree and task x mode, old and new alternating, so that a load that comes and goes falls on
-both alike; a figure is the median over every step of every round. With ``--interleave`` the two
-trees' processes for a task x mode run side by side, each holding its controller's inputs, and
-replay the run in turn, one whole replay each (well under a second), ``--passes`` times: a
-machine whose speed drifts over minutes then slows both trees alike, where rounds of separate
-processes each caught it at another speed. ``--only`` times one task of ``CASES``. ``ratio_to_analytic``: each
+both alike; a figure is the median over every step of every round. With ``--interleave`` the
+processes of every tree x mode of a task run side by side, each holding its controller's inputs,
+and replay the run in turn, one whole replay each (well under a second), ``--passes`` times: a
+machine whose speed drifts over minutes then slows both trees and every mode alike, where rounds
+of separate processes each caught it at another speed (interleaving only a mode's two trees left
+the ratio between modes to the drift: three runs put the corridor's qp/analytic ratio of nearly
+the same code at 1.70 to 2.03). ``--only`` times one task of ``CASES``. ``ratio_to_analytic``: each
 mode's median over the analytic mode's of the same task and tree (issue bound: the corridor
 qp-mode tick at most 2.0 times the analytic tick); ``new_over_old``: the new tree's median over
 the old one's for the same mode (not slower: at most 1, within the noise the rounds show).
@@ -75,17 +77,19 @@ def _time(tree: Path, task: str, mode: str, scenarios) -> list[float]:
     return json.loads(out.stdout)
 
 
-def _interleaved(trees: dict[str, Path], task: str, mode: str, scenarios, passes: int) -> dict[str, list[float]]:
-    procs = {tree: subprocess.Popen([sys.executable, "-c", TIMER, task, mode, "0", *scenarios], cwd=path,
-                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=_env(path))
-             for tree, path in trees.items()}
-    times: dict[str, list[float]] = {tree: [] for tree in trees}
+def _interleaved(runs: dict[tuple[str, str], Path], task: str, scenarios, passes: int) -> dict[tuple[str, str], list[float]]:
+    """One process per (tree, mode) of ``runs`` (its tree's path), all alive; each pass replays the
+    run once in every one of them in turn."""
+    procs = {key: subprocess.Popen([sys.executable, "-c", TIMER, task, key[1], "0", *scenarios], cwd=path,
+                                   stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=_env(path))
+             for key, path in runs.items()}
+    times: dict[tuple[str, str], list[float]] = {key: [] for key in runs}
     try:
         for _ in range(passes):
-            for tree, proc in procs.items():
+            for key, proc in procs.items():
                 proc.stdin.write("go\n")
                 proc.stdin.flush()
-                times[tree] += json.loads(proc.stdout.readline())
+                times[key] += json.loads(proc.stdout.readline())
     finally:
         for proc in procs.values():
             proc.stdin.close()
@@ -118,16 +122,16 @@ def main() -> None:
             times = {tree: {(task, mode): [] for task, (_, modes) in cases.items() for mode in modes}
                      for tree in ("old", "new")}
             for task, (scenarios, modes) in cases.items():
-                for mode in modes:
-                    if interleave:
-                        got = _interleaved({"old": old, "new": REPO}, task, mode, scenarios, passes)
-                    else:  # old and new alternating, round after round
-                        got = {"old": [], "new": []}
-                        for _ in range(rounds):
-                            for tree, path in (("old", old), ("new", REPO)):
-                                got[tree] += _time(path, task, mode, scenarios)
-                    for tree in ("old", "new"):
-                        times[tree][(task, mode)] += got[tree]
+                if interleave:  # every tree x mode of the task in turn, pass after pass
+                    got = _interleaved({(tree, mode): path for mode in modes for tree, path in (("old", old), ("new", REPO))},
+                                       task, scenarios, passes)
+                    for (tree, mode), t in got.items():
+                        times[tree][(task, mode)] += t
+                    continue
+                for mode in modes:  # old and new alternating, round after round
+                    for _ in range(rounds):
+                        for tree, path in (("old", old), ("new", REPO)):
+                            times[tree][(task, mode)] += _time(path, task, mode, scenarios)
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(old)], cwd=REPO, check=False)
     result = {"benchmark": "ticks_before_after", "rev": rev,
