@@ -548,7 +548,7 @@ def test_danger_parameters_rejected(f, d_min, d_max):
     ],
 )
 def test_invalid_parameters_are_reported_by_name(call, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ValueError, match="^" + message):  # (anchored: a mangled message fails)
         call()
 
 
