@@ -45,19 +45,21 @@ def linear_blend(v_op: Array, v_r: Array, A: Array) -> Array:
     return (1.0 - A) * v_op + A * v_r
 
 
-def weighted_track(name: str, target: Array, weights: Array) -> Task | None:
+def weighted_track(name: str, target: Array, weights: Array, rows: Array | None = None) -> Task | None:
     """u_j = target_j with weight w_j, for the components whose weight is not zero (None when
-    none is left: a zero weight leaves its slack free, the row would do nothing)."""
+    none is left: a zero weight leaves its slack free, the row would do nothing); ``rows``: the
+    rows selecting each target's component (default the identity: target_j is u_j's)."""
     b = np.asarray(target, dtype=float)
     w = np.asarray(weights, dtype=float)
     if w.shape != b.shape:
         w = np.broadcast_to(w, b.shape)
+    E = np.eye(b.size) if rows is None else rows
     keep = w > _ZERO_WEIGHT
     if keep.all():
-        return Task(name, np.eye(b.size), b, b, w)
+        return Task(name, E, b, b, w)
     if not keep.any():
         return None
-    return Task(name, np.eye(b.size)[keep], b[keep], b[keep], w[keep])
+    return Task(name, E[keep], b[keep], b[keep], w[keep])
 
 
 def blend_tasks(v_op: Array, v_r: Array, A: Array, metric: Array | None = None) -> list[Task]:
@@ -68,9 +70,11 @@ def blend_tasks(v_op: Array, v_r: Array, A: Array, metric: Array | None = None) 
     jump as A leaves 0."""
     A = np.minimum(np.maximum(np.asarray(A, dtype=float), 0.0), 1.0)
     M = np.ones(A.size) if metric is None else np.asarray(metric, dtype=float)
-    tasks = [t for t in (weighted_track("user", v_op, M * (1.0 - A)), weighted_track("robot", v_r, M * A))
-             if t is not None]
-    return tasks or [track("user", v_op)]  # empty only for a zero metric, which configs refuse
+    # the user's rows then the robot's, as one task: the same rows in the same order as two
+    # weighted tracks, for one task's checks a tick instead of two
+    target = np.concatenate([np.asarray(v_op, dtype=float), np.asarray(v_r, dtype=float)])
+    blend = weighted_track("blend", target, np.concatenate([M * (1.0 - A), M * A]), np.tile(np.eye(A.size), (2, 1)))
+    return [blend] if blend is not None else [track("user", v_op)]  # None only for a zero metric, which configs refuse
 
 
 def qp_linear(v_op: Array, v_r: Array, A: Array, lo: Array, hi: Array, solver: str = DEFAULT_SOLVER,
