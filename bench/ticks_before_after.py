@@ -16,7 +16,8 @@ the ratio between modes to the drift: three runs put the corridor's qp/analytic 
 the same code at 1.70 to 2.03). ``--only`` times one task of ``CASES``. ``ratio_to_analytic``: each
 mode's median over the analytic mode's of the same task and tree (issue bound: the corridor
 qp-mode tick at most 2.0 times the analytic tick); ``new_over_old``: the new tree's median over
-the old one's for the same mode (not slower: at most 1, within the noise the rounds show).
+the old one's for the same mode (not slower: at most 1, within the noise the rounds show); the
+same three from the means (``*_mean``).
 """
 
 from __future__ import annotations
@@ -141,9 +142,16 @@ def main() -> None:
         for mode in modes:
             med = {tree: float(np.median(times[tree][(task, mode)])) for tree in ("old", "new")}
             base = {tree: float(np.median(times[tree][(task, "analytic")])) for tree in ("old", "new")}
+            # the mean too: where a mode's ticks fall in two clusters (the HQP's shortcut or its
+            # cascade, about half each), the median sits in the gap and jumps with either side
+            mean = {tree: float(np.mean(times[tree][(task, mode)])) for tree in ("old", "new")}
+            base_mean = {tree: float(np.mean(times[tree][(task, "analytic")])) for tree in ("old", "new")}
             entry[mode] = {"old_median_us": round(med["old"], 1), "new_median_us": round(med["new"], 1),
                            "new_over_old": round(med["new"] / med["old"], 3),
-                           "ratio_to_analytic": {t: round(med[t] / base[t], 3) for t in ("old", "new")}}
+                           "ratio_to_analytic": {t: round(med[t] / base[t], 3) for t in ("old", "new")},
+                           "old_mean_us": round(mean["old"], 1), "new_mean_us": round(mean["new"], 1),
+                           "new_over_old_mean": round(mean["new"] / mean["old"], 3),
+                           "ratio_to_analytic_mean": {t: round(mean[t] / base_mean[t], 3) for t in ("old", "new")}}
         result[task] = entry
     print(json.dumps(result))
 
