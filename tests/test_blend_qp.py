@@ -191,3 +191,11 @@ def test_qp_projection_is_the_two_level_hierarchy_when_bounds_bind(f, v_op, h, l
     r = qp_projection(v_op, J, e, h, 0.3, lo, hi, metric=METRIC)
     assert np.all(r.u >= lo - 1e-9) and np.all(r.u <= hi + 1e-9)
     assert r.u == pytest.approx(ref.u, abs=1e-7)
+
+
+def test_qp_linear_takes_a_scalar_assistance_for_every_component():
+    """A scalar A (or metric) stands for every component, as linear_blend reads it."""
+    v_op, v_r = np.array([0.5, 0.2]), np.array([0.1, -0.3])
+    for A in (0.4, 0.0, 1.0):
+        r = qp_linear(v_op, v_r, A, -np.ones(2), np.ones(2))
+        assert r.ok and np.allclose(r.u, linear_blend(v_op, v_r, A), atol=1e-9)

@@ -68,8 +68,10 @@ def blend_tasks(v_op: Array, v_r: Array, A: Array, metric: Array | None = None) 
     omega trade off when a higher level binds. The two tracks must share a level: a weighted
     track of v_r above the user's would be met exactly for any A > 0, and the command would
     jump as A leaves 0."""
-    A = np.minimum(np.maximum(np.asarray(A, dtype=float), 0.0), 1.0)
-    M = np.ones(A.size) if metric is None else np.asarray(metric, dtype=float)
+    v_op = np.asarray(v_op, dtype=float)
+    # (a scalar A or metric stands for every component, as in linear_blend)
+    A = np.broadcast_to(np.minimum(np.maximum(np.asarray(A, dtype=float), 0.0), 1.0), v_op.shape)
+    M = np.ones(A.size) if metric is None else np.broadcast_to(np.asarray(metric, dtype=float), v_op.shape)
     # the user's rows then the robot's, as one task: the same rows in the same order as two
     # weighted tracks, for one task's checks a tick instead of two
     target = np.concatenate([np.asarray(v_op, dtype=float), np.asarray(v_r, dtype=float)])
