@@ -176,8 +176,9 @@ def first_worse_level(levels, u, u_ref, scales, rtol: float = 1e-6, atol: float 
     meets them, and used that room at level 3."""
     for p, level in enumerate(levels):
         A, lower, upper, rho = _rows(level)
-        diff, noise, w, w_ref = _difference(A, lower, upper, rho, u, u_ref)
-        if diff < -noise or _dominated(A, lower, upper, u, u_ref):
+        rows = _row_differences(A, lower, upper, u, u_ref)  # (read by both tests below)
+        diff, noise, w, w_ref = _difference(rho, rows)
+        if diff < -noise or _dominated(rows):
             return None
         r, r_ref = float(np.sqrt(rho @ (w * w))), float(np.sqrt(rho @ (w_ref * w_ref)))
         if r > r_ref + atol * scales[p] + rtol * max(r, r_ref):
@@ -216,18 +217,20 @@ def _row_differences(A, lower, upper, u, u_ref):
     return w, w_ref, dw, err
 
 
-def _difference(A, lower, upper, rho, u, u_ref):
-    """f(u) - f(u_ref) for one level and a bound on its rounding error, and both slacks."""
-    w, w_ref, dw, err = _row_differences(A, lower, upper, u, u_ref)
+def _difference(rho, rows):
+    """f(u) - f(u_ref) for one level and a bound on its rounding error, and both slacks, from
+    the level's :func:`_row_differences`."""
+    w, w_ref, dw, err = rows
     sums = w + w_ref
     diff = float(np.sum(rho * dw * sums))
     return diff, ROUNDING * (float(np.sum(rho * err * np.abs(sums))) + abs(diff)), w, w_ref
 
 
-def _dominated(A, lower, upper, u, u_ref) -> bool:
+def _dominated(rows) -> bool:
     """Whether ``u_ref`` leaves some row of the level further outside its interval than ``u``
-    does and none nearer, each beyond the rounding of that row's difference."""
-    w, w_ref, dw, err = _row_differences(A, lower, upper, u, u_ref)
+    does and none nearer, each beyond the rounding of that row's difference (``rows``: the
+    level's :func:`_row_differences`)."""
+    w, w_ref, dw, err = rows
     # |w_ref| - |w|: -sign(w) (w - w_ref) on the same side (exact to err), else as computed
     gap = np.where(np.sign(w) == np.sign(w_ref), -np.sign(w) * dw, np.abs(w_ref) - np.abs(w))
     tol = ROUNDING * err

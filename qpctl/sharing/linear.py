@@ -74,7 +74,7 @@ def blend_tasks(v_op: Array, v_r: Array, A: Array, metric: Array | None = None) 
     M = np.ones(A.size) if metric is None else np.broadcast_to(np.asarray(metric, dtype=float), v_op.shape)
     # the user's rows then the robot's, as one task: the same rows in the same order as two
     # weighted tracks, for one task's checks a tick instead of two
-    target = np.concatenate([np.asarray(v_op, dtype=float), np.asarray(v_r, dtype=float)])
+    target = np.concatenate([v_op, np.asarray(v_r, dtype=float)])
     blend = weighted_track("blend", target, np.concatenate([M * (1.0 - A), M * A]), np.tile(np.eye(A.size), (2, 1)))
     return [blend] if blend is not None else [track("user", v_op)]  # None only for a zero metric, which configs refuse
 
