@@ -44,7 +44,7 @@ import numpy as np
 from ompl import util as ou
 
 from planners.base import Planner
-from planners.crowds import SCENES, CrowdReplay, Loop, Route, Schedule, crossings, measure, parse_groups, parse_obsmat, run
+from planners.crowds import Loop, Route, Schedule, crossings, load_scene, measure, run
 from planners.geometric import GeometricPlanner
 from planners.reactive import OrcaPlanner, SocialForcePlanner
 from planners.riskrrt import RiskModel
@@ -89,15 +89,6 @@ PLANNERS: dict[str, Entry] = {
     "orca": Entry(lambda seed: OrcaPlanner(), REACTIVE),
     "social_force": Entry(lambda seed: SocialForcePlanner(), REACTIVE),
 }
-
-
-def load(root: Path, name: str) -> CrowdReplay:
-    """A scene's replay from its ``obsmat.txt`` and ``groups.txt``."""
-    seq = SCENES[name]
-    folder = root / seq.folder
-    table = parse_obsmat((folder / "obsmat.txt").read_text())
-    groups = parse_groups((folder / "groups.txt").read_text())
-    return CrowdReplay.from_obsmat(table, seq.frame_period, groups, name)
 
 
 def _round(x, digits: int = 4):
@@ -156,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     seconds: dict[str, list[float]] = {p: [] for p in names}
     per_scene: dict[str, dict] = {}
     for k, scene in enumerate(scenes):
-        replay = load(args.data, scene)
+        replay = load_scene(args.data, scene)
         episodes = crossings(replay, ROUTES[scene], args.episodes, np.random.default_rng(SEED + k), loop)
         per_scene[scene] = {p: {"success": 0, "with_collision": 0} for p in names}
         for episode in episodes:

@@ -33,6 +33,8 @@ from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, ValidationErro
 from intent.goals import GoalParams
 from intent.hindsight import HindsightParams
 from intent.irl import DEFAULT_FEATURES
+from planners.crowds.replay import SCENES as REPLAY_SCENES
+from planners.crowds.replay import load_scene
 from planners.goto import GoToGoal
 from planners.social_costs import InteractionSpace, PersonalSpace
 from qpctl.sharing import DoorwayAssistParams
@@ -53,6 +55,7 @@ from qpctl.mpc import MPC_SOLVERS, MPCParams
 from qpctl.robots import Footprint, Limits, Omnidirectional, Unicycle
 
 from .geometry import footprint_world, polygon_point_distance, polygon_segment_distance
+from .replayed import Placement
 from .users import DRIVER_FITS, TREMOR_HZ
 
 PACKAGE = Path(__file__).resolve().parent  # "configs/..." paths resolve here when not elsewhere
@@ -122,11 +125,37 @@ class GroupSpec(Strict):
         return self
 
 
+class ReplaySpec(Strict):
+    """Real pedestrians replayed (sim.replayed): ETH/UCY ``scene`` (one of
+    planners.crowds.replay.SCENES) from the dataset's ``original/`` folder ``data`` (beside the
+    scenario file, then from the working directory), the recording's time ``t0`` [s] at the
+    run's t = 0, and ``origin`` (x, y [m], heading [rad]): where the recording's frame lies in
+    the world."""
+
+    scene: Literal[tuple(REPLAY_SCENES)]  # type: ignore[valid-type]
+    data: str
+    t0: float = Field(0.0, allow_inf_nan=False)
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @field_validator("origin")
+    @classmethod
+    def _finite(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        if not all(np.isfinite(v)):
+            raise ValueError("origin must be finite")
+        return v
+
+
 class WorldSpec(Strict):
     corridor: CorridorSpec = CorridorSpec()
     walls: list[tuple[float, float, float, float]] = []
     people: list[PersonSpec] = []
     groups: list[GroupSpec] = []
+    replay: ReplaySpec | None = None
+
+    @property
+    def crowded(self) -> bool:
+        """Anyone in the world: people, groups or a replayed recording."""
+        return bool(self.people or self.groups or self.replay is not None)
 
 
 class LimitsSpec(Strict):
@@ -387,10 +416,10 @@ class Scenario(Strict):
             raise ValueError("task doorway_passing needs a door in world.corridor.doors")
         if self.task == "group_joining" and not self.world.groups:
             raise ValueError("task group_joining needs a group in world.groups")
-        if self.task not in PEOPLE_TASKS and (self.world.people or self.world.groups):
+        if self.task not in PEOPLE_TASKS and self.world.crowded:
             # the simulator moves people and reports them to the controller for these tasks
             # only, so elsewhere they would silently be ignored
-            raise ValueError(f"world.people and world.groups are simulated for tasks {' and '.join(PEOPLE_TASKS)} "
+            raise ValueError(f"world.people, world.groups and world.replay are simulated for tasks {' and '.join(PEOPLE_TASKS)} "
                              f"only, not {self.task}")
         if self.intention is not None and self.task != "navigation":
             raise ValueError(f"intention: the predicted goal is the reference of task navigation, not {self.task}")
@@ -638,6 +667,35 @@ def check_start(scn: Scenario, footprint: Footprint, segments: np.ndarray) -> No
         if polygon_point_distance(poly, np.asarray(centre, dtype=float)) <= BODY_RADIUS:
             raise ConfigError(f"scenario {scn.name}: robot.start: the footprint overlaps the person {key}.{i} "
                               f"at ({centre[0]:g}, {centre[1]:g}) (a {BODY_RADIUS:g} m disc)")
+
+
+def load_replay(scn: Scenario, base: Path, footprint: Footprint) -> Placement | None:
+    """The recording ``world.replay`` places (None without one): its files read and checked,
+    ``t0`` within the recording, nobody replayed on the chair's footprint at the start."""
+    spec = scn.world.replay
+    if spec is None:
+        return None
+    where = f"scenario {scn.name}: world.replay"
+    root = _resolve(spec.data, base)
+    try:
+        replay = load_scene(root, spec.scene)
+    except OSError as exc:
+        raise ConfigError(f"{where}.data: cannot read {spec.scene}'s files under {root} ({exc.strerror or exc}); "
+                          "give the ETH/UCY original/ folder (OpenTraj's annotations)") from None
+    except ValueError as exc:
+        raise ConfigError(f"{where}: {spec.scene}: {exc}") from None
+    first, last = replay.span
+    if not first <= spec.t0 <= last:
+        raise ConfigError(f"{where}.t0: {spec.t0:g} s is outside the recording of {spec.scene} "
+                          f"({first:g} to {last:g} s)")
+    placement = Placement(replay, spec.t0, spec.origin)
+    poly = footprint_world(np.asarray(scn.robot.start, dtype=float), footprint.corners())
+    now = placement.at(0.0)
+    for pid, centre in zip(now.ids, now.positions):
+        if polygon_point_distance(poly, centre) <= BODY_RADIUS:
+            raise ConfigError(f"{where}: the footprint at robot.start overlaps {spec.scene}'s person {pid} "
+                              f"at ({centre[0]:.2f}, {centre[1]:.2f}) at t = 0 (a {BODY_RADIUS:g} m disc)")
+    return placement
 
 
 _LASER = _default(GroupJoiningParams, "laser")  # the group sensor's default mount (qpctl.laws)

@@ -31,6 +31,7 @@ from qpctl.frames import Mount
 from qpctl.robots import Footprint
 
 from .geometry import footprint_world
+from .replayed import Placement, ReplayedPeople
 from .sensors import laser_scan
 
 Array = NDArray[np.float64]
@@ -149,16 +150,21 @@ class Group:
 
 @dataclass
 class Crowd:
-    """Everyone in the scenario: static people (poses), groups and walkers."""
+    """Everyone in the scenario: static people (poses), groups, walkers and real pedestrians
+    replayed (``replayed``, :mod:`sim.replayed`: they come and go). Every person keeps one
+    identity, an integer below :attr:`identities` (:meth:`ids`), whoever else comes or leaves."""
 
     static: Array = field(default_factory=lambda: np.zeros((0, 3)))
     groups: list[Group] = field(default_factory=list)
     walkers: list[Walker] = field(default_factory=list)
+    replayed: ReplayedPeople | None = None
 
     @classmethod
-    def from_spec(cls, people: list[dict[str, Any]], groups: list[dict[str, Any]]) -> "Crowd":
+    def from_spec(cls, people: list[dict[str, Any]], groups: list[dict[str, Any]],
+                  replay: Placement | None = None) -> "Crowd":
         """From the scenario's ``world.people`` ([{pose: [x, y, theta]}] or [{path: [[x, y], ...],
-        speed: 0.8}]) and ``world.groups`` ([{members: [[x, y, theta], ...], velocity: [vx, vy]}])."""
+        speed: 0.8}]) and ``world.groups`` ([{members: [[x, y, theta], ...], velocity: [vx, vy]}]),
+        and the recording ``world.replay`` places (:func:`sim.replayed.load_placement`)."""
         static = [p["pose"] for p in people if p.get("pose") is not None]
         def given(d: dict, key: str, default):
             return default if d.get(key) is None else d[key]
@@ -168,25 +174,56 @@ class Crowd:
                    for p in people if p.get("path") is not None]
         grps = [Group(np.asarray(g["members"], dtype=float), np.asarray(given(g, "velocity", (0.0, 0.0)), dtype=float))
                 for g in groups]
-        return cls(np.asarray(static, dtype=float).reshape(-1, 3), grps, walkers)
+        return cls(np.asarray(static, dtype=float).reshape(-1, 3), grps, walkers,
+                   ReplayedPeople(replay) if replay is not None else None)
+
+    @property
+    def moving(self) -> bool:
+        """Someone walks or will: a walker, a moving group or anyone replayed."""
+        return bool(self.walkers or self.replayed is not None or any(np.any(g.velocity != 0) for g in self.groups))
 
     def step(self, dt: float, footprint: Array | None) -> None:
         for g in self.groups:
             g.step(dt)
         for w in self.walkers:
             w.step(dt, footprint)
+        if self.replayed is not None:
+            self.replayed.step(dt)
+
+    def _fixed(self) -> int:
+        return len(self.static) + sum(len(g.members0) for g in self.groups) + len(self.walkers)
+
+    @property
+    def identities(self) -> int:
+        """How many identities there are: the scenario's people, then everyone the recording holds."""
+        return self._fixed() + (self.replayed.identities if self.replayed is not None else 0)
+
+    def ids(self) -> NDArray[np.int64]:
+        """(n,) the identity of each row of :meth:`poses`."""
+        own = np.arange(self._fixed(), dtype=np.int64)
+        return own if self.replayed is None else np.concatenate([own, self._fixed() + self.replayed.indices()])
 
     def poses(self) -> Array:
-        """(n, 3) everyone's [x, y, theta]: static people, group members, walkers."""
+        """(n, 3) everyone's [x, y, theta]: static people, group members, walkers, those replayed."""
         parts = [self.static] + [g.members() for g in self.groups] + [w.pose()[None, :] for w in self.walkers]
-        return np.vstack(parts) if parts else np.zeros((0, 3))
+        if self.replayed is not None:
+            parts.append(self.replayed.now().poses)
+        return np.vstack(parts)
 
     def velocities(self) -> Array:
         """(n, 2) world velocities, in the order of :meth:`poses`."""
         parts = [np.zeros((len(self.static), 2))]
         parts += [np.tile(g.velocity, (len(g.members0), 1)) for g in self.groups]
         parts += [w.velocity()[None, :] for w in self.walkers]
+        if self.replayed is not None:
+            parts.append(self.replayed.now().velocities)
         return np.vstack(parts)
+
+    def formations(self) -> list[FFormation]:
+        """Every group's F-formation now: the scenario's groups, then the replayed walking groups
+        present (:meth:`sim.replayed.ReplayedPeople.split`)."""
+        own = [g.formation() for g in self.groups]
+        return own if self.replayed is None else own + list(self.replayed.split()[1])
 
 
 def visible(pose: Array, mount: Mount, max_range: float, points: Array) -> Array:
@@ -271,22 +308,21 @@ def social_measures(pose: Array, footprint: Footprint, crowd: Crowd, personal: P
                     samples: Array) -> dict[str, float]:
     """Per-tick measures: ``people_distance`` (footprint to the nearest person's 0.25 m disc),
     ``intimate_distance`` (footprint to the nearest centre, against Hall's 0.45 m),
-    ``o_space_clearance`` (footprint to the first group's O-space disc, negative inside) and
-    ``encroaching`` (1 when footprint points ``samples`` lie where the personal-space model
-    exceeds its boundary level, or inside any O-space: ARCHITECTURE.md's social encroachment)."""
+    ``o_space_clearance`` (footprint to the nearest group's O-space disc, negative inside; NaN
+    with no group) and ``encroaching`` (1 when footprint points ``samples`` lie where the
+    personal-space model exceeds its boundary level, or inside any O-space: ARCHITECTURE.md's
+    social encroachment)."""
     poses, vel = crowd.poses(), crowd.velocities()
     centre_d = footprint_distance(pose, footprint, poses[:, :2]) if len(poses) else np.array([np.inf])
     out = {"people_distance": float(np.min(centre_d) - BODY_RADIUS), "intimate_distance": float(np.min(centre_d)),
            "o_space_clearance": np.nan, "encroaching": 0.0}
     inside = False
-    for k, g in enumerate(crowd.groups):
-        f = g.formation()
+    for f in crowd.formations():
         d = float(footprint_distance(pose, footprint, f.o_center[None, :])[0])
         # a centre inside the footprint: the disc is entered by at least its radius
         clear = d - f.o_radius if d > 0 else -f.o_radius
         inside |= clear < 0
-        if k == 0:
-            out["o_space_clearance"] = float(clear)
+        out["o_space_clearance"] = float(np.fmin(out["o_space_clearance"], clear))
     if len(poses):
         values = personal.values(footprint_world(pose, samples), poses, np.hypot(vel[:, 0], vel[:, 1]))
         inside |= bool(np.any(values > personal.level * personal.amplitude))
@@ -315,20 +351,20 @@ class GroupScene:
     @classmethod
     def from_world(cls, people: list, groups: list, laser: Mount, max_range: float,
                    footprint: Footprint, personal: PersonalSpace | None = None,
-                   walls: Array | None = None) -> "GroupScene":
+                   walls: Array | None = None, replay: Placement | None = None) -> "GroupScene":
         as_dict = [p if isinstance(p, dict) else p.model_dump() for p in people]
         g_dict = [g if isinstance(g, dict) else g.model_dump() for g in groups]
-        return cls(Crowd.from_spec(as_dict, g_dict), laser, max_range, footprint, personal or PersonalSpace(),
+        return cls(Crowd.from_spec(as_dict, g_dict, replay), laser, max_range, footprint, personal or PersonalSpace(),
                    walls=np.zeros((0, 4)) if walls is None else np.asarray(walls, dtype=float))
 
     def _tracked(self, t: float, pose: Array) -> Array:
         """Who the tracker keeps at t: in the laser's view now, or seen within ``TRACK_MEMORY``."""
-        poses = self.crowd.poses()
+        poses, ids = self.crowd.poses(), self.crowd.ids()
         now = visible(pose, self.laser, self.max_range, poses[:, :2]) if len(poses) else np.zeros(0, dtype=bool)
-        if self._last_seen is None:
-            self._last_seen = np.full(len(poses), -np.inf)
-        self._last_seen[now] = t
-        return t - self._last_seen <= TRACK_MEMORY
+        if self._last_seen is None:  # by identity: replayed people come and go
+            self._last_seen = np.full(self.crowd.identities, -np.inf)
+        self._last_seen[ids[now]] = t
+        return t - self._last_seen[ids] <= TRACK_MEMORY
 
     def observation(self, t: float, pose: Array) -> dict:
         """The Observation fields ``group``, ``people`` and ``obstacles`` (the laser's returns
@@ -356,14 +392,14 @@ class GroupScene:
         ``intimate_entries`` and, with a group, ``o_space_entries`` and ``min_o_space_clearance``
         (None without one) over the recorded ticks (:meth:`metrics`)."""
         r = {k: np.asarray(self.rows[k], dtype=float) for k in SOCIAL_COLUMNS}
-        grouped = bool(self.crowd.groups)
+        grouped = bool(np.any(np.isfinite(r["o_space_clearance"])))  # a group was there at some tick
         return {
-            "min_distance_people": float(np.min(r["people_distance"])),
+            "min_distance_people": _finite_or_none(np.min(r["people_distance"])),  # None: nobody was ever there
             "people_collisions": _entries(r["people_distance"] <= 0.0),
             "social_encroachments": _entries(r["encroaching"] > 0),
             "intimate_entries": _entries(r["intimate_distance"] < 0.45),
             "o_space_entries": _entries(r["o_space_clearance"] < 0.0) if grouped else 0,
-            "min_o_space_clearance": float(np.min(r["o_space_clearance"])) if grouped else None,
+            "min_o_space_clearance": float(np.nanmin(r["o_space_clearance"])) if grouped else None,
         }
 
     def record(self, t: float, pose: Array, u: Array, group: GroupFeatures | None) -> None:
@@ -391,7 +427,7 @@ class GroupScene:
     def settled(self, window: float, dt: float) -> bool:
         """The run is over: a standing scene, the chair at rest for ``window`` seconds within
         1 mm of where it was (the remaining ticks cannot change the measures)."""
-        if self.crowd.walkers or any(np.any(g.velocity != 0) for g in self.crowd.groups):
+        if self.crowd.moving:
             return False
         k = int(round(window / dt))
         if len(self.rows.get("x", ())) <= k:
@@ -463,6 +499,10 @@ def footprint_samples(footprint: Footprint, spacing: float) -> Array:
     ys = np.linspace(lo[1], hi[1], max(2, int(np.ceil((hi[1] - lo[1]) / spacing)) + 1))
     gx, gy = np.meshgrid(xs, ys)
     return np.column_stack([gx.ravel(), gy.ravel()])
+
+
+def _finite_or_none(x) -> float | None:
+    return float(x) if np.isfinite(x) else None
 
 
 def _entries(flag: Array) -> int:

@@ -121,13 +121,21 @@ def build_intention(spec: IntentionSpec, world: World, robot: Unicycle, dt: floa
 
 def crowd_scene(crowd: Crowd, personal: PersonalSpace, interaction: InteractionSpace) -> SocialScene:
     """The social spaces of everyone where they are now (individuals and walkers with their
-    velocities, the groups' F-formations): a scene at its own t = 0."""
+    velocities, the groups' F-formations, those replayed: alone, or in their walking groups at
+    the members' mean velocity): a scene at its own t = 0."""
     n_static = len(crowd.static)
     walkers = np.array([w.pose() for w in crowd.walkers]).reshape(-1, 3)
-    people = np.vstack([crowd.static.reshape(-1, 3), walkers])
-    velocities = np.vstack([np.zeros((n_static, 2)), np.array([w.velocity() for w in crowd.walkers]).reshape(-1, 2)])
+    people = [crowd.static.reshape(-1, 3), walkers]
+    velocities = [np.zeros((n_static, 2)), np.array([w.velocity() for w in crowd.walkers]).reshape(-1, 2)]
     groups = [g.formation() for g in crowd.groups]
-    return social_scene(people, velocities, groups, [g.velocity for g in crowd.groups],
+    group_velocities = [g.velocity for g in crowd.groups]
+    if crowd.replayed is not None:
+        alone, formations, moving = crowd.replayed.split()
+        people.append(alone.poses)
+        velocities.append(alone.velocities)
+        groups += formations
+        group_velocities += list(moving)
+    return social_scene(np.vstack(people), np.vstack(velocities), groups, np.array(group_velocities).reshape(-1, 2),
                         personal=personal, interaction=interaction)
 
 

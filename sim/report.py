@@ -81,7 +81,7 @@ class People:
     """Where the people of a group run were at each tick, replayed from the scenario with the
     chair's recorded poses (walkers stop for the chair, so they need its path)."""
 
-    tracks: np.ndarray  # (ticks, people, 3): x, y, theta
+    tracks: np.ndarray  # (ticks, identities, 3): x, y, theta; NaN while a replayed person is absent
     o_spaces: list[tuple[np.ndarray, float]]  # each group's O-space at the start: centre, radius
     o_spaces_end: list[tuple[np.ndarray, float]]  # and at the end
     meeting: np.ndarray | None  # (3,) the first group's meeting pose at the end of the run (None: no group)
@@ -93,12 +93,15 @@ def replay_people(run: Run) -> People | None:
     if not setup.people:
         return None
     scn = setup.scenario
-    crowd = Crowd.from_spec([p.model_dump() for p in scn.world.people], [g.model_dump() for g in scn.world.groups])
+    crowd = Crowd.from_spec([p.model_dump() for p in scn.world.people], [g.model_dump() for g in scn.world.groups],
+                            setup.replay)
     corners = setup.robot.footprint.corners()
     poses = np.column_stack([r["x"], r["y"], r["theta"]])
     tracks, start = [], [(g.formation().o_center.copy(), g.formation().o_radius) for g in crowd.groups]
     for i in range(len(poses)):
-        tracks.append(crowd.poses().copy())
+        now = np.full((crowd.identities, 3), np.nan)  # by identity: NaN while absent (replayed people come and go)
+        now[crowd.ids()] = crowd.poses()
+        tracks.append(now)
         if i + 1 < len(poses):  # the runner steps the people with the pose after the tick
             crowd.step(scn.dt, footprint_world(poses[i + 1], corners))
     end = [(g.formation().o_center.copy(), g.formation().o_radius) for g in crowd.groups]
@@ -120,7 +123,8 @@ def _extent(run: Run, paths: dict[str, Run], people: People | None) -> tuple[np.
     around, and both walls of a corridor."""
     pts = [np.column_stack([p.rows["x"], p.rows["y"]]) for p in paths.values()]
     if people is not None:
-        pts.append(people.tracks[:, :, :2].reshape(-1, 2))
+        xy = people.tracks[:, :, :2].reshape(-1, 2)
+        pts.append(xy[np.isfinite(xy[:, 0])])
         if people.meeting is not None:
             pts.append(people.meeting[None, :2])
         pts += [c[None, :] + rad * np.array([[1, 1], [-1, -1]]) for c, rad in people.o_spaces + people.o_spaces_end]
@@ -170,6 +174,9 @@ def _draw_map(a, run: Run, paths: dict[str, Run], people: People | None, lo: np.
     if people is not None:
         for k in range(people.tracks.shape[1]):
             tr = people.tracks[:, k]
+            tr = tr[np.isfinite(tr[:, 0])]  # the ticks the person was there
+            if not len(tr):
+                continue
             if np.ptp(tr[:, 0]) + np.ptp(tr[:, 1]) > 1e-6:
                 a.plot(tr[:, 0], tr[:, 1], ":", color=PERSON, lw=1)
             for pose, alpha in ((tr[0], 0.35), (tr[-1], 0.9)):

@@ -23,13 +23,14 @@ from qpctl.modes import MODES
 from qpctl.robots import Omnidirectional, Unicycle
 
 from . import sensors
-from .config import (ConfigError, Scenario, check_start, load_controller, load_laser, load_robot, load_scenario, load_social,
-                     validate)
+from .config import (ConfigError, Scenario, check_start, load_controller, load_laser, load_replay, load_robot, load_scenario,
+                     load_social, validate)
 from .humans import SOCIAL_COLUMNS, GroupScene, footprint_outline, social_clearance
 from .intention import INTENT_COLUMNS, INTENT_STREAM, IntentionLoop, IntentionSetup, build_intention, crowd_scene
 from .geometry import footprint_world, polygon_point_distance, polygon_segment_distance
 from .metrics import summarise
 from .planning import PLANNER_STREAM, PlannerLoop, PlannerSetup, build_planner
+from .replayed import Placement
 from .users import IdealUser, make_user
 from .world import Door, World
 
@@ -61,6 +62,7 @@ class Setup:
     interaction: InteractionSpace | None = None  # runs with people: the groups' interaction spaces
     intention: IntentionSetup | None = None  # navigation with an intention block (sim.intention)
     planner: PlannerSetup | None = None  # navigation with a planner block (sim.planning)
+    replay: Placement | None = None  # world.replay: real pedestrians replayed (sim.replayed)
 
     @property
     def people(self) -> bool:
@@ -94,7 +96,7 @@ def prepare(scn: Scenario, base: Path, mode: str | None = None, seed: int | None
     ctrl = load_controller(scn, base, robot, models)
     if door is not None:
         ctrl = replace(ctrl, door_mount=models["door_left" if door.side == "left" else "door_right"])
-    with_people = scn.task == "group_joining" or bool(scn.world.people or scn.world.groups)
+    with_people = scn.task == "group_joining" or scn.world.crowded
     laser = load_laser(scn.robot, base) if with_people or scn.task == "navigation" else None
     social = load_social() if with_people else None
     personal = social.personal() if social is not None else None
@@ -109,7 +111,8 @@ def prepare(scn: Scenario, base: Path, mode: str | None = None, seed: int | None
     interaction = social.interaction() if social is not None else None
     planner = (build_planner(scn.planner, world.segments, robot, scn.dt, personal, interaction)
                if scn.planner is not None else None)
-    return Setup(scn, world, robot, cams, models, ctrl, door, laser, personal, interaction, intention, planner)
+    return Setup(scn, world, robot, cams, models, ctrl, door, laser, personal, interaction, intention, planner,
+                 load_replay(scn, base, robot.footprint))
 
 
 def run_variant(scenario: str | Path, controller: dict | None = None, user: dict | None = None,
@@ -234,7 +237,7 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
     stick = SpringJoystick(u_scale=setup.controller.force.u_scale)
     force = np.zeros(2)
     scene = (GroupScene.from_world(scn.world.people, scn.world.groups, *setup.laser, setup.robot.footprint,
-                                   setup.personal, setup.world.segments) if setup.people else None)
+                                   setup.personal, setup.world.segments, setup.replay) if setup.people else None)
     joining = scn.task == "group_joining"
     outline = footprint_outline(setup.robot.footprint, 0.05)
     intent = (IntentionLoop(setup.intention, np.random.default_rng([scn.seed, INTENT_STREAM]),
@@ -243,7 +246,7 @@ def simulate(setup: Setup, tamper: Callable[[int, Observation], Observation] | N
     if intent is not None:
         rows.update({c: [] for c in INTENT_COLUMNS})
     # a standing crowd's social spaces are the same every tick: built once
-    standing = scene is not None and not scene.crowd.walkers and all(not g.velocity.any() for g in scene.crowd.groups)
+    standing = scene is not None and not scene.crowd.moving
     social = None
     for k in range(n + 1):
         t = k * scn.dt

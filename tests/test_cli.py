@@ -345,7 +345,10 @@ def test_every_builtin_scenario_starts_clear():
     from sim.runner import prepare
 
     for name in builtin_scenarios():
-        prepare(*load_scenario(name))  # raises ConfigError on a bad start
+        scn, base = load_scenario(name)
+        if scn.world.replay is not None and not (Path.cwd() / scn.world.replay.data).is_dir():
+            continue  # a recording this checkout does not have (tests/test_replayed.py runs it where it is)
+        prepare(scn, base)  # raises ConfigError on a bad start
 
 
 # -- what the command line tells about itself -----------------------------------------------------

@@ -4,7 +4,7 @@ replayed (``replay``), the closed loop of a planner, its tracker and the chair a
 
 from .episode import Crossing, Loop, Route, Schedule, crossings, run, snapshot
 from .measures import Measures, Trace, measure, people_distances
-from .replay import SCENES, CrowdReplay, PeopleAt, Sequence, parse_groups, parse_obsmat
+from .replay import SCENES, CrowdReplay, PeopleAt, Sequence, load_scene, parse_groups, parse_obsmat
 
 __all__ = [
     "SCENES",
@@ -18,6 +18,7 @@ __all__ = [
     "Sequence",
     "Trace",
     "crossings",
+    "load_scene",
     "measure",
     "parse_groups",
     "parse_obsmat",

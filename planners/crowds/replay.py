@@ -31,6 +31,7 @@ instant only) and is absent outside.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -234,3 +235,14 @@ def _headings(slopes: Array, person: IntArray, first: IntArray, last: IntArray) 
         source = np.maximum.accumulate(np.where(moving[idx], idx, mv[0]))
         out[idx] = angle[source]
     return out
+
+
+def load_scene(root: Path, name: str) -> CrowdReplay:
+    """Scene ``name`` of ``SCENES`` from its ``obsmat.txt`` and ``groups.txt`` under ``root`` (the
+    dataset's ``original/`` folder, as OpenTraj ships it); raises ``OSError`` for a missing file
+    and ``ValueError`` for a bad one."""
+    seq = SCENES[name]
+    folder = Path(root) / seq.folder
+    table = parse_obsmat((folder / "obsmat.txt").read_text())
+    groups = parse_groups((folder / "groups.txt").read_text())
+    return CrowdReplay.from_obsmat(table, seq.frame_period, groups, name)
