@@ -140,3 +140,38 @@ def test_commands_never_leave_the_velocity_box_nor_the_rate_bound(x, y, th, v0, 
     assert np.all(np.isfinite(u))
     assert np.all(u >= LIM.u_min - 1e-12) and np.all(u <= LIM.u_max + 1e-12)
     assert np.all(np.abs(u - (v0, w0)) <= LIM.du_max * DT + 1e-12)
+
+
+def test_a_blend_that_sends_a_third_of_the_reference_does_not_throttle_it():
+    """The user's stick at rest and the blend's weight A_v = (1 - e^-1) / 2 of (7.9) on v: the
+    command sent is A_v v_r. Bounded around the command sent, v_r could never exceed
+    A_v v_r + dv dt, and the chair would creep at A_v dv dt / (1 - A_v) (0.014 m/s) whatever the
+    plan; bounded around its own last output, v_r reaches the plan's 0.5 m/s within its rate bound
+    (0.5 / (dv dt) ticks) and the chair moves at A_v times it."""
+    a_v = (1 - math.exp(-1.0)) / 2
+    creep = a_v * LIM.du_max[0] * DT / (1 - a_v)
+    assert creep == pytest.approx(0.0139, abs=1e-4)
+    tracker = KanayamaTracker(line(0.5, 20.0), LIM)
+    pose, sent, refs = np.zeros(3), np.zeros(2), []
+    for k in range(60):  # 3 s
+        u_r, _ = tracker.command(pose, k * DT, sent, DT)
+        refs.append(u_r)
+        sent = np.array([a_v * u_r[0], u_r[1]])  # (7.7): (1 - A) v_op + A v_r with v_op = 0
+        pose = ROBOT.integrate(pose, sent, DT)
+    refs = np.array(refs)
+    steps = np.abs(np.diff(np.vstack([np.zeros(2), refs]), axis=0))
+    assert np.all(steps <= LIM.du_max * DT + 1e-12)  # the reference keeps its own rate bound
+    k_full = int(math.ceil(0.5 / (LIM.du_max[0] * DT)))
+    assert refs[k_full, 0] >= 0.5 - 1e-9
+    assert sent[0] > 10 * creep
+
+
+def test_after_a_tick_without_a_plan_the_bound_is_around_the_command_sent_again():
+    tracker = KanayamaTracker(line(0.5, 20.0), LIM)
+    u, _ = tracker.command(np.zeros(3), 0.0, (0.0, 0.0), DT)
+    assert u[0] == pytest.approx(LIM.du_max[0] * DT)
+    plan, tracker.plan = tracker.plan, None
+    assert tracker.command(np.zeros(3), DT, u, DT) is None
+    tracker.plan = plan
+    u, _ = tracker.command(np.zeros(3), 2 * DT, (0.3, 0.0), DT)  # the chair drives at 0.3 m/s by then
+    assert u[0] == pytest.approx(0.3 + LIM.du_max[0] * DT)

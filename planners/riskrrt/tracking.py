@@ -20,6 +20,14 @@ The reference at t: slot k of the plan (the one ``TimedPlan.sample`` picks), the
 (v_r, omega_r). The result is clipped to the velocity box and to |u - u_prev| <= du_max dt
 (``qpctl.robots.Limits.clamp``, level 0 of the QP form), and stamped and aged as the plan's own
 sample is: past the plan's end it goes stale.
+
+u_prev is the tracker's own output of the tick before, and the command the robot was sent only
+when there is none (the first tick, or after a tick without a plan). A shared mode sends a blend
+of the reference and the user's command, and a reference bounded around that blend is throttled
+by it: with the user's stick at rest and the blend's weight A_v on v (0.316 at most, (7.9)), v_r
+can never exceed A_v v_r + dv dt, so v creeps at A_v dv dt / (1 - A_v), 0.014 m/s for the
+wheelchair at 20 Hz, whatever the plan says (the chair stood 18 s in front of a door so,
+``tests/test_riskrrt_tracking.py``). The command sent stays within the bounds: level 0 keeps it.
 """
 
 from __future__ import annotations
@@ -94,17 +102,23 @@ class KanayamaTracker:
     limits: Limits = field(default_factory=_wheelchair_limits)
     gains: KanayamaGains = field(default_factory=KanayamaGains)
     printed: bool = False
+    _last: tuple[float, Array] | None = field(default=None, init=False, repr=False)  # time and output
 
     def command(self, pose, t: float, u_prev, dt: float) -> tuple[Array, float] | None:
-        """The bounded command at time t from ``pose`` after ``u_prev``, and the slot start it tracks."""
-        if self.plan is None:
-            return None
-        ref = reference_at(self.plan, t)
+        """The bounded command at time t from ``pose``, and the slot start it tracks; bounded around
+        the tracker's own output of the tick before, else around ``u_prev``, the command sent
+        (module docstring)."""
+        ref = reference_at(self.plan, t) if self.plan is not None else None
         if ref is None:
+            self._last = None
             return None
         pose_r, u_r, stamp = ref
         u = kanayama(pose, pose_r, u_r, self.gains, self.printed)
-        return self.limits.clamp(u, np.asarray(u_prev, dtype=float), dt), stamp
+        last = self._last
+        anchor = last[1] if last is not None and 0.0 < t - last[0] <= dt * (1.0 + 1e-6) else np.asarray(u_prev, dtype=float)
+        out = self.limits.clamp(u, anchor, dt)
+        self._last = (t, out)
+        return out, stamp
 
     def __call__(self, tick) -> Reference | None:
         if tick.state is None:
