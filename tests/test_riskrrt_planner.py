@@ -296,3 +296,20 @@ def test_between_nodes_of_equal_cost_the_oldest_is_chosen_whatever_the_order_lis
     goal, weights = Goal.of((3.0, 0.5), 0.5), Weights()
     orders = [np.array(o) for o in ([1, 2, 3, 4], [3, 2, 1, 4], [4, 2, 3, 1], [2, 4, 3, 1, 3])]
     assert {table.best(o, goal, weights, 0.5) for o in orders} == {1}
+
+
+@pytest.mark.parametrize("bearing", [80.0, -120.0, 180.0])
+def test_a_near_goal_to_the_side_is_reached_by_turning_in_place_not_by_a_loop(bearing):
+    """The goal 0.6 m away at ``bearing`` degrees off the heading, nobody and no wall around: a
+    differential drive turns in place to face it and drives there, a path about as long as the
+    distance. Steering at full speed orbits such a goal, and before the turn-and-drive chain the
+    plan was a 4 m loop (turned back into the goal from beyond it)."""
+    a = math.radians(bearing)
+    goal = np.array([0.6 * math.cos(a), 0.6 * math.sin(a)])
+    cycle = planner(3).solve([0.0, 0.0, 0.0, 0.1, 0.0], goal, {"t": 0.0}, 0.1, iterations=300)
+    poses = cycle.plan.poses
+    path = float(np.sum(np.hypot(*np.diff(poses[:, :2], axis=0).T)))
+    assert cycle.reached and np.hypot(*(poses[-1, :2] - goal)) <= 0.5
+    assert path <= 0.6 + 0.1  # the drive, and the few cm the chair rolls while it brakes to turn
+    turned = np.flatnonzero(np.abs(np.remainder(poses[:, 2] - a + np.pi, 2 * np.pi) - np.pi) < 0.05)
+    assert turned.size and np.hypot(*poses[turned[0], :2]) < 0.05  # facing the goal before it moves off

@@ -60,7 +60,9 @@ up to its first dead node, as extra start states of the tree: the last chosen br
 with its own risk; the fan, full-speed steering toward via points ``fan`` metres to the left of the
 line to the goal at ``fan_at`` of the way, then to the goal (the tree alone finds the way around a
 person rarely within a budget of ~1000 iterations; ``Cycle.chosen`` and ``bench/riskrrt.py`` say
-where the chosen branch ends).
+where the chosen branch ends); with ``turn_drive``, the turn in place to face the goal and the
+straight drive to it (``way_in.turn_drive_chain``): a goal 0.6 m away at 80 degrees to the side
+was otherwise reached by a 4 m loop (the fan orbits such a goal, the tree drew nothing better).
 
 Rotate-translate-rotate chains (``rtr``). Where walls leave the goal only a narrow approach lane,
 more seed chains turn in place, drive to a via point on the lane, turn to face the goal and drive in,
@@ -111,7 +113,7 @@ from .prediction import (
 from .risk import RiskModel, node_risk, static_collision
 from .tree import Branch, Goal, NodeTable, Weights, capped, node_collision
 from .walls import as_segments
-from .way_in import WayIn, WayInTable, rtr_chain, way_in
+from .way_in import WayIn, WayInTable, rtr_chain, turn_drive_chain, way_in
 
 Array = NDArray[np.float64]
 
@@ -153,7 +155,7 @@ class RiskRRTConfig:
     ``steer_gain``: omega per rad of bearing error [1/s]; ``batch``: nodes per risk evaluation;
     ``prediction``: how people move over the horizon (``"frozen"``: they stay as they are now, the
     no-prediction baseline; ``prediction.predict_frozen``), ``uncertainty``: how fast their position
-    uncertainty grows; ``seed_branch``, ``fan``, ``fan_at``: the seed chains (module docstring);
+    uncertainty grows; ``seed_branch``, ``fan``, ``fan_at``, ``turn_drive``: the seed chains (module docstring);
     ``limits``: the velocity box and rate bounds; ``risk``: the footprint and the social spaces
     (a cost by default, module docstring); ``lookahead`` [s]: against short-sighted branches, ``discomfort``: how the
     social cost adds up along a branch (module docstring); ``rtr``: rotate-translate-rotate chains
@@ -182,6 +184,7 @@ class RiskRRTConfig:
     seed_branch: bool = True
     fan: tuple[float, ...] = (0.0, -1.0, 1.0, -2.0, 2.0)
     fan_at: float = 0.5
+    turn_drive: bool = True
     limits: Limits = field(default_factory=_wheelchair_limits)
     risk: RiskModel = field(default_factory=_social_cost)
     lookahead: float | None = 1.5
@@ -226,7 +229,7 @@ class Cycle:
     nodes: int
     seeded: int
     fanned: int
-    chosen: Literal["root", "stop", "last branch", "fan", "rtr", "tree"]
+    chosen: Literal["root", "stop", "last branch", "fan", "turn", "rtr", "tree"]
     iterations: int
     grow_s: float
     evaluate_s: float
@@ -519,10 +522,12 @@ class RiskRRT:
             chains.append(("last branch", self._replay(table, root, remaining)))
         chains.append(("stop", self._replay(table, root, [(0.0, 0.0)] * int(math.floor(c.horizon / c.step + 1e-9)))))
         chains += [("fan", self._fanned(table, root, goal, offset)) for offset in c.fan]
+        if c.turn_drive:
+            chains.append(("turn", turn_drive_chain(c, self.motion, self._window, table, root, goal)))
         vias = way.vias if way is not None else ()
         chains += [("rtr", rtr_chain(c, self.motion, self._window, table, root, goal, way, via)) for via in vias]
         evaluate()
-        added = {"last branch": 0, "stop": 0, "fan": 0, "rtr": 0}
+        added = {"last branch": 0, "stop": 0, "fan": 0, "turn": 0, "rtr": 0}
         self._chain_of = {}
         for kind, chain in chains:
             if chain:

@@ -56,6 +56,7 @@ _TURN_CHECK = 0.05  # rad between the in-place turn's poses checked when choosin
 _RTR_ALIGNED = 0.02  # rad: an rtr turn ends with the point this close to dead ahead
 _RTR_REST = 0.02  # m/s and rad/s: ... and the chair this close to rest
 _RTR_ARRIVED = 0.01  # m: an rtr drive to a via point ends this close to it
+_TURN_FIRST = math.pi / 6  # rad: a goal farther off the heading is faced in place first (turn_drive_chain)
 _LANE_LOOKAHEAD = 0.5  # m: the last drive of an rtr chain pursues the lane's axis this far ahead
 _VIA_MARGINS = tuple(np.round(np.arange(0.15, -0.001, -0.01), 3))  # m: clearances tried for the via points, widest first
 _LANE_ACROSS = 0.05  # m: a pose this close to the lane's axis ...
@@ -260,6 +261,33 @@ def rtr_chain(c: RiskRRTConfig, motion: SlotModel, window: Window, table: NodeTa
                     return chain
                 if math.hypot(goal.position[0] - state[0], goal.position[1] - state[1]) <= goal.tolerance:
                     return chain
+    return chain
+
+
+def turn_drive_chain(c: RiskRRTConfig, motion: SlotModel, window: Window, table: NodeTable, root: Slot,
+                     goal: Goal) -> list[int]:
+    """For a goal more than ``_TURN_FIRST`` off the heading, the chain that turns in place to face
+    it (braking first) and drives straight to it, stopping there: a differential drive's way to a
+    goal beside or behind it, which the fan's steering at full speed misses by orbiting it
+    (v = speed cos e keeps the chair moving while it turns, at a radius that need not shrink) and
+    the tree draws only by chance. Added to ``table``
+    from its root node 0, until the goal itself (not the edge of its tolerance: (J) prefers the
+    branches that end nearer), the horizon or the window's edge."""
+    chain, parent, state, t = [], 0, root, 0.0
+    gx, gy = float(goal.position[0]), float(goal.position[1])
+    if abs(math.remainder(math.atan2(gy - root[1], gx - root[0]) - root[2], 2.0 * math.pi)) <= _TURN_FIRST:
+        return chain  # the fan steers there while it drives; braking to turn would only stutter
+    for phase in ("turn", "drive"):
+        while t + c.step <= c.horizon + 1e-9:
+            command = _rtr_command(c, state, gx, gy, phase, True)
+            if command is None:
+                break
+            t += c.step
+            ends = motion.rollout(state, command[0], command[1], c.slots)
+            parent, state = table.add(parent, command, t, ends), ends[-1]
+            chain.append(parent)
+            if not window.contains(state[0], state[1]):
+                return chain
     return chain
 
 
