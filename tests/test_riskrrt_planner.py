@@ -313,3 +313,31 @@ def test_a_near_goal_to_the_side_is_reached_by_turning_in_place_not_by_a_loop(be
     assert path <= 0.6 + 0.1  # the drive, and the few cm the chair rolls while it brakes to turn
     turned = np.flatnonzero(np.abs(np.remainder(poses[:, 2] - a + np.pi, 2 * np.pi) - np.pi) < 0.05)
     assert turned.size and np.hypot(*poses[turned[0], :2]) < 0.05  # facing the goal before it moves off
+
+
+def test_a_post_swept_between_two_slot_ends_is_a_collision():
+    """Turning in place at 1 rad/s, the footprint's front-left corner moves 9 cm between two slot
+    ends (0.1 s). A post where the corner passes halfway, at 0.05 rad, is outside the footprint at
+    both slot ends (at 0 and 0.1 rad); the edge is checked halfway along each slot too, so the node
+    is in collision (the checks at slot ends alone passed it, and a door's post so)."""
+    from planners.riskrrt.tree import NodeTable
+
+    corner = np.array([FP.length - FP.axle_from_rear, FP.width / 2])
+    c, s = math.cos(0.05), math.sin(0.05)
+    post = np.array([c * corner[0] - s * corner[1], s * corner[0] + c * corner[1]])
+    segment = np.array([[post[0], post[1], post[0] + 1e-4, post[1]]])
+    for heading in (0.0, 0.1):  # not at either slot end
+        assert not static_collision(FP, [[0.0, 0.0, heading]], segment)[0]
+    root = (0.0, 0.0, 0.0, 0.0, 1.0)
+    table = NodeTable(root, 3)
+    table.add(0, (0.0, 1.0), 0.3, SlotModel(LIM, 0.1).rollout(root, 0.0, 1.0, 3))
+    seen = []
+
+    def risk(poses, times, slots):
+        seen.append(slots.shape)
+        hit = static_collision(FP, slots.reshape(-1, 3), segment).reshape(slots.shape[:2]).max(axis=1)
+        return np.maximum(hit, static_collision(FP, poses, segment)), np.zeros(len(poses))
+
+    table.evaluate(risk)
+    assert table.success[1] == 0.0
+    assert seen == [(1, 5, 3)]  # two earlier slot ends and three halfway poses

@@ -468,7 +468,7 @@ class RiskRRT:
             table.evaluate(lambda poses, times, slots: self._risk(scene, poses, times, slots))
             timing["evaluate"] += time.perf_counter() - t
 
-        seeds = self._seed(table, root, t_now, g, evaluate, way)
+        seeds = self._seed(table, root, t_now, g, evaluate, scene.segments, way)
         self._grown_from = len(table)
         done = self._grow(table, started, budget, iterations, evaluate, timing)
         t_read = time.perf_counter()
@@ -506,11 +506,12 @@ class RiskRRT:
         _write(self._scratch, (s[0], s[1], s[2], v, w), t, success, node)
         self._setup.addStartState(self._scratch)
 
-    def _seed(self, table: NodeTable, root: Slot, t_now: float, goal: Goal, evaluate,
+    def _seed(self, table: NodeTable, root: Slot, t_now: float, goal: Goal, evaluate, segments: Array,
               way: WayIn | None = None) -> dict[str, int]:
         """Add the seed chains (module docstring) as start states: the last branch replayed from
-        the root, the stop (brake, then stand until the horizon), the fan and the rtr chains
-        through the via points of ``way`` (``way_in``); all evaluated in one
+        the root, the stop (brake, then stand until the horizon), the fan, the turn and drive
+        (clear of ``segments``) and the rtr chains through the via points of ``way`` (``way_in``);
+        all evaluated in one
         batch, each kept up to its first node below ``min_success`` or outside the window. Returns
         how many states of each kind were added; ``self._chain_of`` maps each chain's first node to
         its kind."""
@@ -523,7 +524,7 @@ class RiskRRT:
         chains.append(("stop", self._replay(table, root, [(0.0, 0.0)] * int(math.floor(c.horizon / c.step + 1e-9)))))
         chains += [("fan", self._fanned(table, root, goal, offset)) for offset in c.fan]
         if c.turn_drive:
-            chains.append(("turn", turn_drive_chain(c, self.motion, self._window, table, root, goal)))
+            chains.append(("turn", turn_drive_chain(c, self.motion, self._window, table, root, goal, segments)))
         vias = way.vias if way is not None else ()
         chains += [("rtr", rtr_chain(c, self.motion, self._window, table, root, goal, way, via)) for via in vias]
         evaluate()
@@ -648,7 +649,8 @@ class RiskRRT:
 
     def _risk(self, scene: _Scene, poses: Array, times: Array, slots: Array) -> tuple[Array, Array]:
         """P_node of ``tree`` for N nodes: the risk of the end poses, and the static test at the
-        earlier slot ends; and each node's discomfort D (0 unless the social spaces are a cost)."""
+        poses along each edge (``slots``: the earlier slot ends and the halfway poses, ``tree``);
+        and each node's discomfort D (0 unless the social spaces are a cost)."""
         c = self.config
         risk = node_risk(c.risk, poses, times, scene.prediction, scene.segments)
         at_end = risk.collision

@@ -12,7 +12,10 @@ second. A node's probability of collision is
 
 P_risk the risk of its end pose at its time (people, personal and interaction spaces, static
 obstacles: ``risk.node_risk``) and P_static,slots 1 when the footprint meets a static obstacle at any
-earlier slot end of its edge, so that no wall is passed between nodes (to within a slot's motion).
+earlier slot end of its edge or halfway between two of its poses (the parent's end, the slot ends),
+so that no wall is passed between nodes to within half a slot's motion: with the checks at slot
+ends alone (0.1 s apart, 5 cm at 0.5 m/s), the chair's corner clipped the post of a 0.8 m door,
+which leaves 5 cm a side (``scripts/eval_doors.py``).
 A node whose P_node exceeds ``max_node_risk`` counts as in collision (P_node = 1, ``capped``): with
 the default 0.5 and the social weight 1, that is a node inside a personal space (where the model
 exceeds half its peak, the space's boundary) or an O-space, which 5.3.3 treats as virtual
@@ -63,7 +66,7 @@ from .risk import child_success, combined_collision
 
 Array = NDArray[np.float64]
 
-# (end poses (N, 3), times (N,), earlier slot ends (N, S - 1, 3)) -> P_node (N,), discomfort D (N,)
+# (end poses (N, 3), times (N,), poses checked for walls only (N, K, 3)) -> P_node (N,), discomfort D (N,)
 RiskOfNodes = Callable[[Array, Array, Array], tuple[Array, Array]]
 
 
@@ -145,6 +148,18 @@ class NodeTable:
     def end(self, node: int) -> Slot:
         return self.ends[node][-1]
 
+    def _walls_checked(self, parent: NDArray[np.int64], ends: Array) -> Array:
+        """The poses of new nodes' edges tested for walls only (module docstring): the earlier slot
+        ends and the poses halfway along each slot, from the parent's end on (heading the short
+        way round), (n, 2S - 1, 3)."""
+        start = np.array([self.ends[int(p)][-1][:3] for p in parent], dtype=float).reshape(-1, 1, 3)
+        path = np.concatenate([start, ends], axis=1)
+        a, b = path[:, :-1], path[:, 1:]
+        half = np.empty_like(a)
+        half[..., :2] = 0.5 * (a[..., :2] + b[..., :2])
+        half[..., 2] = a[..., 2] + 0.5 * np.remainder(b[..., 2] - a[..., 2] + np.pi, 2.0 * np.pi) - 0.5 * np.pi
+        return np.concatenate([ends[:, :-1], half], axis=1)
+
     def evaluate(self, risk: RiskOfNodes) -> int:
         """Evaluate the risk of every node added since the last call, in one batch; returns how many."""
         a, b = self.evaluated, len(self.parent)
@@ -152,13 +167,13 @@ class NodeTable:
             return 0
         ends = np.asarray(self.ends[a:b], dtype=float)  # (n, S, 5)
         times = np.asarray(self.time[a:b])
-        p_node, discomfort = risk(ends[:, -1, :3], times, ends[:, :-1, :3])
+        parent = np.asarray(self.parent[a:b])
+        p_node, discomfort = risk(ends[:, -1, :3], times, self._walls_checked(parent, ends[:, :, :3]))
         if self.success.size < b:
             grow = max(b, 2 * self.success.size) - self.success.size
             self.success = np.concatenate([self.success, np.empty(grow)])
             self.discomfort = np.concatenate([self.discomfort, np.empty(grow)])
             self.doom = np.concatenate([self.doom, np.empty(grow)])
-        parent = np.asarray(self.parent[a:b])
         known = np.zeros(b, dtype=bool)
         known[:a] = True
         pending = np.ones(b - a, dtype=bool)

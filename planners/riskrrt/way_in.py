@@ -265,30 +265,48 @@ def rtr_chain(c: RiskRRTConfig, motion: SlotModel, window: Window, table: NodeTa
 
 
 def turn_drive_chain(c: RiskRRTConfig, motion: SlotModel, window: Window, table: NodeTable, root: Slot,
-                     goal: Goal) -> list[int]:
+                     goal: Goal, segments: Array) -> list[int]:
     """For a goal more than ``_TURN_FIRST`` off the heading, the chain that turns in place to face
     it (braking first) and drives straight to it, stopping there: a differential drive's way to a
     goal beside or behind it, which the fan's steering at full speed misses by orbiting it
     (v = speed cos e keeps the chair moving while it turns, at a radius that need not shrink) and
-    the tree draws only by chance. Added to ``table``
-    from its root node 0, until the goal itself (not the edge of its tolerance: (J) prefers the
-    branches that end nearer), the horizon or the window's edge."""
-    chain, parent, state, t = [], 0, root, 0.0
+    the tree draws only by chance. Added to ``table`` from its root node 0, until the goal itself
+    (not the edge of its tolerance: (J) prefers the branches that end nearer), the horizon or the
+    window's edge; none where its motion meets a wall (``segments``) at any of its poses, the
+    turn's every ``_TURN_CHECK`` rad: the tree checks slot ends only, 0.1 rad of an in-place turn
+    apart, which moves the footprint's corner 9 cm."""
     gx, gy = float(goal.position[0]), float(goal.position[1])
     if abs(math.remainder(math.atan2(gy - root[1], gx - root[0]) - root[2], 2.0 * math.pi)) <= _TURN_FIRST:
-        return chain  # the fan steers there while it drives; braking to turn would only stutter
+        return []  # the fan steers there while it drives; braking to turn would only stutter
+    steps, state, t = [], root, 0.0
     for phase in ("turn", "drive"):
-        while t + c.step <= c.horizon + 1e-9:
+        while t + c.step <= c.horizon + 1e-9 and window.contains(state[0], state[1]):
             command = _rtr_command(c, state, gx, gy, phase, True)
             if command is None:
                 break
             t += c.step
             ends = motion.rollout(state, command[0], command[1], c.slots)
-            parent, state = table.add(parent, command, t, ends), ends[-1]
-            chain.append(parent)
-            if not window.contains(state[0], state[1]):
-                return chain
+            steps.append((command, t, ends))
+            state = ends[-1]
+    poses = np.vstack([np.array(root[:3])] + [np.asarray(ends)[:, :3] for _, _, ends in steps])
+    if footprint_hits(c.risk.footprint, _dense(poses), segments).any():
+        return []
+    chain, parent = [], 0
+    for command, t, ends in steps:
+        parent = table.add(parent, command, t, ends)
+        chain.append(parent)
     return chain
+
+
+def _dense(poses: Array) -> Array:
+    """``poses`` (N, 3) with poses between each two, every ``_TURN_CHECK`` rad of heading
+    (linear in position and heading)."""
+    out = [poses[:1]]
+    for a, b in zip(poses[:-1], poses[1:]):
+        turn = math.remainder(float(b[2] - a[2]), 2.0 * math.pi)
+        f = np.linspace(0.0, 1.0, int(math.ceil(abs(turn) / _TURN_CHECK)) + 1)[1:, None]
+        out.append(np.column_stack([a[:2] + f * (b[:2] - a[:2]), a[2] + f[:, 0] * turn]))
+    return np.vstack(out)
 
 
 def _rtr_command(c: RiskRRTConfig, s: Slot, tx: float, ty: float, phase: str, stop: bool) -> tuple[float, float] | None:
