@@ -574,6 +574,15 @@ def test_footprint_bounds_are_its_corners_extremes(length, width, axle_from_rear
     assert fp.bounds() == (c[:, 0].min(), c[:, 1].min(), c[:, 0].max(), c[:, 1].max())
 
 
+@settings(max_examples=100, deadline=None)
+@given(st.floats(0.1, 3.0), st.floats(0.1, 3.0), st.floats(0.0, 1.0), st.floats(0.0, 0.5))
+def test_a_grown_footprint_is_the_rectangle_margin_wider_on_every_side(length, width, share, margin):
+    fp = Footprint(length, width, share * length)
+    lo, hi = np.array(fp.bounds()[:2]), np.array(fp.bounds()[2:])
+    g = fp.grown(margin)
+    np.testing.assert_allclose(g.bounds(), [*(lo - margin), *(hi + margin)], atol=1e-12)
+
+
 def test_unicycle_integration_of_a_non_finite_heading_or_rate_is_nan_not_an_error():
     """The math on floats raises where numpy gave NaN: the integration keeps numpy's answer."""
     robot = Unicycle()

@@ -228,7 +228,7 @@ def _clear_vias(footprint: Footprint, turning: Array, driving: Array, segments: 
     with the footprint grown by the widest margin of ``_VIA_MARGINS`` that leaves some, down to
     contact; None when none does even at contact."""
     for margin in _VIA_MARGINS:
-        fp = _grown(footprint, margin)
+        fp = footprint.grown(margin)
         blocked = (footprint_hits(fp, turning.reshape(-1, 3), segments).reshape(turning.shape[:2]).any(axis=1)
                    | footprint_hits(fp, driving.reshape(-1, 3), segments).reshape(driving.shape[:2]).any(axis=1))
         free = np.flatnonzero(~blocked)
@@ -333,11 +333,6 @@ def _rtr_command(c: RiskRRTConfig, s: Slot, tx: float, ty: float, phase: str, st
         gap = max(d - _RTR_ARRIVED, 0.0)
         speed = min(speed, math.sqrt(float(lim.du_max[0]) * gap), gap / c.step)
     return steer(s, tx, ty, speed, c.steer_gain)
-
-
-def _grown(footprint: Footprint, margin: float) -> Footprint:
-    """The footprint grown by ``margin`` on every side (the reference point where it was)."""
-    return Footprint(footprint.length + 2.0 * margin, footprint.width + 2.0 * margin, footprint.axle_from_rear + margin)
 
 
 def _run_around(flags: NDArray[np.bool_], k: int) -> tuple[int, int] | None:

@@ -26,6 +26,10 @@ class Footprint:
         half = self.width / 2
         return np.array([[front, half], [front, -half], [rear, -half], [rear, half]])
 
+    def grown(self, margin: float) -> "Footprint":
+        """The rectangle grown by ``margin`` on every side, the reference point where it was."""
+        return Footprint(self.length + 2.0 * margin, self.width + 2.0 * margin, self.axle_from_rear + margin)
+
     def bounds(self) -> tuple[float, float, float, float]:
         """(x_lo, y_lo, x_hi, y_hi): the rectangle's extremes in the robot frame, the corners'
         least and greatest coordinates (as floats: the clearances read them every tick)."""
