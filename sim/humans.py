@@ -164,7 +164,7 @@ class Crowd:
                   replay: Placement | None = None) -> "Crowd":
         """From the scenario's ``world.people`` ([{pose: [x, y, theta]}] or [{path: [[x, y], ...],
         speed: 0.8}]) and ``world.groups`` ([{members: [[x, y, theta], ...], velocity: [vx, vy]}]),
-        and the recording ``world.replay`` places (:func:`sim.replayed.load_placement`)."""
+        and the recording ``world.replay`` places (:func:`sim.config.load_replay`)."""
         static = [p["pose"] for p in people if p.get("pose") is not None]
         def given(d: dict, key: str, default):
             return default if d.get(key) is None else d[key]

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from planners.crowds.replay import CrowdReplay, PeopleAt
 from qpctl.fformation import FFormation
+from qpctl.frames import wrap_angle
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -47,7 +48,8 @@ class Placement:
         p = self.replay.at(self.t0 + t)
         R = rotation(self.origin[2])
         return PeopleAt(ids=p.ids, positions=p.positions @ R.T + np.asarray(self.origin[:2]),
-                        velocities=p.velocities @ R.T, headings=p.headings + self.origin[2], group_of=p.group_of)
+                        velocities=p.velocities @ R.T, headings=wrap_angle(p.headings + self.origin[2]),
+                        group_of=p.group_of)
 
 
 @dataclass

@@ -102,7 +102,7 @@ class KanayamaTracker:
     limits: Limits = field(default_factory=_wheelchair_limits)
     gains: KanayamaGains = field(default_factory=KanayamaGains)
     printed: bool = False
-    _last: tuple[float, Array] | None = field(default=None, init=False, repr=False)  # time and output
+    _last: tuple[float, Array] | None = field(default=None, init=False, repr=False, compare=False)  # time, output
 
     def command(self, pose, t: float, u_prev, dt: float) -> tuple[Array, float] | None:
         """The bounded command at time t from ``pose``, and the slot start it tracks; bounded around
