@@ -62,6 +62,12 @@ def weighted_track(name: str, target: Array, weights: Array, rows: Array | None 
     return Task(name, E[keep], b[keep], b[keep], w[keep])
 
 
+def _per_component(x: Array, shape: tuple[int, ...]) -> Array:
+    """A scalar A or metric stands for every component, as in linear_blend (broadcast only when
+    needed: ``np.broadcast_to`` costs more than the rest of the level's arithmetic)."""
+    return x if x.shape == shape else np.broadcast_to(x, shape)
+
+
 def blend_tasks(v_op: Array, v_r: Array, A: Array, metric: Array | None = None) -> list[Task]:
     """(7.7) as the tasks of one level: ||u - v_op||^2_(M (I - A)) + ||u - v_r||^2_(M A), whose
     unconstrained optimum is (I - A) v_op + A v_r for any metric M > 0; M only says how v and
@@ -69,9 +75,8 @@ def blend_tasks(v_op: Array, v_r: Array, A: Array, metric: Array | None = None) 
     track of v_r above the user's would be met exactly for any A > 0, and the command would
     jump as A leaves 0."""
     v_op = np.asarray(v_op, dtype=float)
-    # (a scalar A or metric stands for every component, as in linear_blend)
-    A = np.broadcast_to(np.minimum(np.maximum(np.asarray(A, dtype=float), 0.0), 1.0), v_op.shape)
-    M = np.ones(A.size) if metric is None else np.broadcast_to(np.asarray(metric, dtype=float), v_op.shape)
+    A = _per_component(np.minimum(np.maximum(np.asarray(A, dtype=float), 0.0), 1.0), v_op.shape)
+    M = np.ones(A.size) if metric is None else _per_component(np.asarray(metric, dtype=float), v_op.shape)
     # the user's rows then the robot's, as one task: the same rows in the same order as two
     # weighted tracks, for one task's checks a tick instead of two
     target = np.concatenate([v_op, np.asarray(v_r, dtype=float)])
