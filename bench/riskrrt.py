@@ -17,7 +17,7 @@ direction (tracked as ``tracked_people`` does: 0.1 m, 0.2 m/s).
   walkers crossing between (0, 0) and (10, 0), replayed at constant velocity). At every cycle of the
   seeded run the same snapshot is also planned without seeding (same budget), so the chosen
   branches compare at the same state: mean J and S of each, and the share of cycles where seeding
-  gives the lower J; and where the chosen branch ended (last branch, tree, fan, stop). Closed-loop
+  gives the lower J; and where the chosen branch ended (last branch, tree, fan, turn, rtr, stop). Closed-loop
   outcomes of both variants (each its own run): goals reached within 40 s, episodes with a contact
   (footprint within a person's 0.25 m disc; the walkers do not react, so a contact can be theirs),
   those where the chair was moving (|v| > 0.05 m/s) at a contact, time to goal.
@@ -170,7 +170,7 @@ def seeding() -> dict:
                        "seeded_lower_J_share": round(float(np.mean(j < j0 - 1e-9)), 3),
                        "equal_J_share": round(float(np.mean(np.abs(j - j0) <= 1e-9)), 3)},
             "chosen_share": {kind: round(chosen.count(kind) / len(chosen), 3)
-                             for kind in ("last branch", "tree", "fan", "rtr", "stop", "root")},
+                             for kind in ("last branch", "tree", "fan", "turn", "rtr", "stop", "root")},
             "closed_loop": {"seeded": outcome(outcomes[True]), "unseeded": outcome(outcomes[False])}}
 
 

@@ -273,8 +273,8 @@ def turn_drive_chain(c: RiskRRTConfig, motion: SlotModel, window: Window, table:
     the tree draws only by chance. Added to ``table`` from its root node 0, until the goal itself
     (not the edge of its tolerance: (J) prefers the branches that end nearer), the horizon or the
     window's edge; none where its motion meets a wall (``segments``) at any of its poses, the
-    turn's every ``_TURN_CHECK`` rad: the tree checks slot ends only, 0.1 rad of an in-place turn
-    apart, which moves the footprint's corner 9 cm."""
+    turn's every ``_TURN_CHECK`` rad (the tree's own test, at slot ends and halfway, is 0.05 rad
+    of a turn at 1 rad/s apart, 4.6 cm of the footprint's corner)."""
     gx, gy = float(goal.position[0]), float(goal.position[1])
     if abs(math.remainder(math.atan2(gy - root[1], gx - root[0]) - root[2], 2.0 * math.pi)) <= _TURN_FIRST:
         return []  # the fan steers there while it drives; braking to turn would only stutter
