@@ -19,15 +19,10 @@ from numpy.typing import NDArray
 
 from planners.crowds.replay import CrowdReplay, PeopleAt
 from qpctl.fformation import FFormation
-from qpctl.frames import wrap_angle
+from qpctl.frames import rot_z, wrap_angle
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
-
-
-def rotation(heading: float) -> Array:
-    c, s = np.cos(heading), np.sin(heading)
-    return np.array([[c, -s], [s, c]])
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,7 +41,7 @@ class Placement:
     def at(self, t: float) -> PeopleAt:
         """The people present at the run's time ``t``, in the world frame."""
         p = self.replay.at(self.t0 + t)
-        R = rotation(self.origin[2])
+        R = rot_z(self.origin[2])[:2, :2]
         return PeopleAt(ids=p.ids, positions=p.positions @ R.T + np.asarray(self.origin[:2]),
                         velocities=p.velocities @ R.T, headings=wrap_angle(p.headings + self.origin[2]),
                         group_of=p.group_of)
@@ -58,11 +53,12 @@ class ReplayedPeople:
 
     placement: Placement
     t: float = 0.0
-    _now: PeopleAt | None = field(default=None, repr=False)
+    _now: PeopleAt | None = field(default=None, init=False, repr=False)
+    _split: tuple | None = field(default=None, init=False, repr=False)  # split() of this tick
 
     def step(self, dt: float) -> None:
         self.t += dt
-        self._now = None
+        self._now = self._split = None
 
     def now(self) -> PeopleAt:
         if self._now is None:
@@ -81,8 +77,11 @@ class ReplayedPeople:
 
     def split(self) -> tuple[PeopleAt, tuple[FFormation, ...], Array]:
         """Those present now who walk alone, the F-formations of the walking groups present (two
-        members or more at distinct places) and each formation's velocity (its members' mean)."""
-        now = self.now()
-        formations, member_of = now.formations()
-        velocities = np.array([now.velocities[member_of == j].mean(axis=0) for j in range(len(formations))])
-        return now.subset(member_of < 0), formations, velocities.reshape(-1, 2)
+        members or more at distinct places) and each formation's velocity (its members' mean);
+        computed once a tick (the social measures and the social scene both read it)."""
+        if self._split is None:
+            now = self.now()
+            formations, member_of = now.formations()
+            velocities = np.array([now.velocities[member_of == j].mean(axis=0) for j in range(len(formations))])
+            self._split = (now.subset(member_of < 0), formations, velocities.reshape(-1, 2))
+        return self._split

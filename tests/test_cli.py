@@ -341,12 +341,12 @@ def test_an_impossible_start_is_refused_at_load(tmp_path, data, words):
 
 
 def test_every_builtin_scenario_starts_clear():
-    from sim.config import builtin_scenarios, load_scenario
+    from sim.config import _resolve, builtin_scenarios, load_scenario
     from sim.runner import prepare
 
     for name in builtin_scenarios():
         scn, base = load_scenario(name)
-        if scn.world.replay is not None and not (Path.cwd() / scn.world.replay.data).is_dir():
+        if scn.world.replay is not None and not _resolve(scn.world.replay.data, base).is_dir():
             continue  # a recording this checkout does not have (tests/test_replayed.py runs it where it is)
         prepare(scn, base)  # raises ConfigError on a bad start
 

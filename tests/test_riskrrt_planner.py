@@ -341,3 +341,32 @@ def test_a_post_swept_between_two_slot_ends_is_a_collision():
     table.evaluate(risk)
     assert table.success[1] == 0.0
     assert seen == [(1, 5, 3)]  # two earlier slot ends and three halfway poses
+
+
+def test_the_turn_chains_wall_test_keeps_every_pose_and_cuts_turns_finely():
+    """``way_in._dense``, the poses the turn-and-drive chain is checked at: every given pose (a
+    straight drive's too: a pair with no turn once added nothing, so the chain's drive was never
+    tested against the walls) and, between two, poses at most ``_TURN_CHECK`` rad apart."""
+    from planners.riskrrt.way_in import _TURN_CHECK, _dense
+
+    poses = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.3], [0.1, 0.0, 0.3], [0.2, 0.0, 0.3], [0.2, 0.0, -0.1]])
+    d = _dense(poses)
+    for p in poses:  # every given pose is among them
+        assert np.min(np.hypot(*(d[:, :2] - p[:2]).T) + np.abs(d[:, 2] - p[2])) < 1e-12
+    assert np.all(np.abs(np.diff(d[:, 2])) <= _TURN_CHECK + 1e-12)
+    assert len(d) == 1 + 6 + 1 + 1 + 8  # 0.3 rad in 6 cuts, two straight steps, -0.4 rad in 8
+
+
+def test_the_turn_chain_is_not_built_through_a_wall_on_its_drive():
+    """The goal 2 m to the left, a wall across the way at 1.3 m: the turn in place is clear, the
+    drive is not, so there is no turn chain (and without the wall there is one)."""
+    from planners.riskrrt.tree import Goal, NodeTable
+    from planners.riskrrt.way_in import turn_drive_chain
+
+    p = planner(0)
+    root, goal = (0.0, 0.0, 0.0, 0.0, 0.0), Goal.of([0.0, 2.0], p.config.goal_tolerance)
+    p._reset_tree(root, goal)
+    wall = np.array([[-1.0, 1.3, 1.0, 1.3]])
+    for segments, built in ((wall, False), (np.zeros((0, 4)), True)):
+        chain = turn_drive_chain(p.config, p.motion, p._window, NodeTable(root, p.config.slots), root, goal, segments)
+        assert bool(chain) is built

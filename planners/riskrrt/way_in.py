@@ -300,13 +300,16 @@ def turn_drive_chain(c: RiskRRTConfig, motion: SlotModel, window: Window, table:
 
 def _dense(poses: Array) -> Array:
     """``poses`` (N, 3) with poses between each two, every ``_TURN_CHECK`` rad of heading
-    (linear in position and heading)."""
-    out = [poses[:1]]
-    for a, b in zip(poses[:-1], poses[1:]):
-        turn = math.remainder(float(b[2] - a[2]), 2.0 * math.pi)
-        f = np.linspace(0.0, 1.0, int(math.ceil(abs(turn) / _TURN_CHECK)) + 1)[1:, None]
-        out.append(np.column_stack([a[:2] + f * (b[:2] - a[:2]), a[2] + f[:, 0] * turn]))
-    return np.vstack(out)
+    (linear in position and heading; ``np.linspace``'s fractions, in one pass over all pairs)."""
+    a, d = poses[:-1], np.diff(poses, axis=0)
+    turn = np.array([math.remainder(float(x), 2.0 * math.pi) for x in d[:, 2]])
+    n = np.ceil(np.abs(turn) / _TURN_CHECK).astype(np.int64) + (turn == 0.0)  # cuts per pair, at least one
+    pair = np.repeat(np.arange(n.size), n)
+    j = np.arange(pair.size) - np.repeat(np.cumsum(n) - n, n) + 1  # 1..n within each pair
+    f = j * (1.0 / n[pair])
+    f[j == n[pair]] = 1.0
+    between = np.column_stack([a[pair, :2] + f[:, None] * d[pair, :2], a[pair, 2] + f * turn[pair]])
+    return np.vstack([poses[:1], between])
 
 
 def _rtr_command(c: RiskRRTConfig, s: Slot, tx: float, ty: float, phase: str, stop: bool) -> tuple[float, float] | None:

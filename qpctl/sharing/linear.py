@@ -7,6 +7,8 @@ give the same command away from the bounds (tests/test_blend_qp.py). :func:`blen
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -68,6 +70,14 @@ def _per_component(x: Array, shape: tuple[int, ...]) -> Array:
     return x if x.shape == shape else np.broadcast_to(x, shape)
 
 
+@lru_cache(maxsize=8)
+def _stacked_identity(m: int) -> Array:
+    """[I; I] (2m, m), read-only: each target's row of (7.7)'s level (a Task copies its rows)."""
+    E = np.tile(np.eye(m), (2, 1))
+    E.setflags(write=False)
+    return E
+
+
 def blend_tasks(v_op: Array, v_r: Array, A: Array, metric: Array | None = None) -> list[Task]:
     """(7.7) as the tasks of one level: ||u - v_op||^2_(M (I - A)) + ||u - v_r||^2_(M A), whose
     unconstrained optimum is (I - A) v_op + A v_r for any metric M > 0; M only says how v and
@@ -80,7 +90,7 @@ def blend_tasks(v_op: Array, v_r: Array, A: Array, metric: Array | None = None) 
     # the user's rows then the robot's, as one task: the same rows in the same order as two
     # weighted tracks, for one task's checks a tick instead of two
     target = np.concatenate([v_op, np.asarray(v_r, dtype=float)])
-    blend = weighted_track("blend", target, np.concatenate([M * (1.0 - A), M * A]), np.tile(np.eye(A.size), (2, 1)))
+    blend = weighted_track("blend", target, np.concatenate([M * (1.0 - A), M * A]), _stacked_identity(A.size))
     return [blend] if blend is not None else [track("user", v_op)]  # None only for a zero metric, which configs refuse
 
 
