@@ -20,8 +20,10 @@ personal and interaction spaces), ``riskrrt_no_prediction`` (``prediction="froze
 (``planners.reactive.social_force``).
 
 Per planner: episodes reached (``success``) and reached with no contact; episodes with a contact,
-contact events, those with the chair stopped (|v| <= 0.05 m/s) and those with a person the recording
-has appear less than 2 s before (next to the chair); the smallest footprint-to-centre
+contact events, those with the chair stopped (|v| <= 0.05 m/s), those with a person the recording
+has appear less than 2 s before (next to the chair) and those the chair made (it closed the gap at
+least as fast as the person, ``planners.crowds.measures``), with the episodes and the share of
+episodes that have one of those; the smallest footprint-to-centre
 distance to a person (minimum and median over episodes); the mean shares of time with the nearest
 person in the intimate (<= 0.45 m) and personal (0.45-1.2 m) zones and inside a walking group's
 O-space; time to goal (median over the episodes reached), path length ratio (mean over those), jerk
@@ -112,6 +114,9 @@ def summary(rows: list[dict], plan_seconds: list[float]) -> dict:
         "collision_events_chair_stopped": sum(r["stopped_collisions"] for r in rows),
         "collision_events_person_appeared": sum(r["sudden_collisions"] for r in rows),
         "episodes_with_collision_while_moving": sum(r["collisions"] > r["stopped_collisions"] for r in rows),
+        "collision_events_chair_made": sum(r["chair_collisions"] for r in rows),
+        "episodes_with_collision_chair_made": sum(r["chair_collisions"] > 0 for r in rows),
+        "collision_rate_chair_made": _round(sum(r["chair_collisions"] > 0 for r in rows) / n, 3),
         "min_distance_m": {"min": _round(min(mins), 3), "median": _round(np.median(mins), 3)},
         "intimate_share_mean": _round(np.mean([r["intimate_share"] for r in rows])),
         "personal_share_mean": _round(np.mean([r["personal_share"] for r in rows])),

@@ -31,7 +31,9 @@ streams (ours replayed reproduces the online goals exactly: ``replay_reproduces_
   ``..._learned_real``: with the C_U learned the same way from the real WHILL drivers
   (../shared/data/wheelchair_joystick, intent.joystick_data; null when the data is absent);
   ``..._printed_rule``: ours with 7.2.2's re-prediction rule as printed (``drop_passed: false``:
-  a goal driven past is kept until d_max behind).
+  a goal driven past is kept until d_max behind); ``..._fitted``: ours with (7.4)'s triangle
+  replaced by the real drivers' von Mises + uniform shape (``likelihood: fitted``,
+  intent.goals.FittedDirectionLikelihood), with ``goals_met_fitted``.
 
 Sharing (``sharing``): per user and mode over the ``group`` and ``door_right`` routes and the
 evaluation seeds: (7.7)-(7.9) with P_g (``pg``: ``analytic``, ``confidence: predicted``), the
@@ -43,11 +45,12 @@ the mean |u - v_op| of v [m/s] and omega [rad/s] (the user's command as the blen
 goals reached, social encroachments.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/intent_eval.py [--seeds 3] [--workers 2]
-        [--planner goto|riskrrt] [--sharing-only]
+        [--planner goto|riskrrt] [--sharing-only | --prediction-only]
 
 ``--planner riskrrt``: Risk-RRT (the scenario's planner block, sim.planning) plans toward the
 predicted goal in the sharing runs instead of the go-to-goal planner, which drives straight at
-it, through door frames; ``--sharing-only``: the sharing table alone.
+it, through door frames; ``--sharing-only``: the sharing table alone; ``--prediction-only``: the
+prediction measures alone (``sharing`` null).
 
 Prints one JSON object. Runs take a few minutes on two cores.
 """
@@ -273,7 +276,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--planner", choices=("goto", "riskrrt"), default="goto",
                     help="what plans toward the predicted goal in the sharing runs")
     ap.add_argument("--sharing-only", action="store_true", help="the sharing table alone (no prediction measures)")
+    ap.add_argument("--prediction-only", action="store_true", help="the prediction measures alone (no sharing table)")
     args = ap.parse_args(argv)
+    if args.sharing_only and args.prediction_only:
+        print("intent_eval: --sharing-only and --prediction-only exclude each other", file=sys.stderr)
+        return 2
     if args.seeds < 1 or args.workers < 1:
         print("intent_eval: --seeds and --workers must be at least 1", file=sys.stderr)
         return 2
@@ -290,12 +297,13 @@ def main(argv: list[str] | None = None) -> int:
     planner = None if args.planner == "goto" else args.planner
     routes, watch_seeds = (SHARING_ROUTES, seeds) if args.sharing_only else (tuple(ROUTES), seeds + TRAIN_SEEDS)
     watch = [(u, r, s, "none", None, None) for u in USERS for r in routes for s in watch_seeds]
-    share = [(u, r, s, mode, intent, planner) for u in USERS for r in SHARING_ROUTES for s in seeds
-             for name, (mode, intent) in modes.items() if name != "none"]
+    share = [] if args.prediction_only else [
+        (u, r, s, mode, intent, planner) for u in USERS for r in SHARING_ROUTES for s in seeds
+        for name, (mode, intent) in modes.items() if name != "none"]
     with ProcessPoolExecutor(args.workers) as pool:
         watched = list(pool.map(run_with_metrics, watch))
         shared = list(pool.map(run_with_metrics, share))
-    sharing = sharing_table(watched, shared, modes, seeds)
+    sharing = None if args.prediction_only else sharing_table(watched, shared, modes, seeds)
     if args.sharing_only:
         print(json.dumps({"planner": args.planner, "sharing": sharing, "seeds": list(seeds), "users": list(USERS)}))
         return 0
@@ -304,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
     theta = {u: learn_theta([w for w in watched if w["job"][0] == u and w["job"][2] in TRAIN_SEEDS], u, dt)
              for u in USERS}
     variants = {"ours": None, "baseline": {"predictor": "hindsight", "params": {}}, "learned": "learned",
-                "printed_rule": {"params": {"drop_passed": False}}}
+                "printed_rule": {"params": {"drop_passed": False}}, "fitted": {"likelihood": "fitted"}}
     if theta_real is not None:
         variants["learned_real"] = {"likelihood": "learned", "theta": [float(x) for x in theta_real]}
     per = {v: {u: {"within": 0, "counted": 0, "leads": []} for u in USERS} for v in variants}
@@ -364,8 +372,12 @@ def main(argv: list[str] | None = None) -> int:
         "lead_time_s_printed_rule": lead_of("printed_rule"),
         "direction_within_30deg_learned_real": share_of("learned_real") if theta_real is not None else None,
         "lead_time_s_learned_real": lead_of("learned_real") if theta_real is not None else None,
+        "direction_within_30deg_fitted": share_of("fitted"),
+        "lead_time_s_fitted": lead_of("fitted"),
         "goals_met": {"direction_within_30deg_at_least_0.85": (share_of("ours") or 0) >= 0.85,
                       "lead_time_above_baseline": (lead_of("ours") or 0) > (lead_of("baseline") or 0)},
+        "goals_met_fitted": {"direction_within_30deg_at_least_0.85": (share_of("fitted") or 0) >= 0.85,
+                             "lead_time_above_baseline": (lead_of("fitted") or 0) > (lead_of("baseline") or 0)},
         "replay_reproduces_online": replay_ok,
         "by_user": by_user,
         "learned_theta": {u: dict(zip(FeatureMap().names, np.round(t, 3).tolist())) for u, t in theta.items()},

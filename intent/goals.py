@@ -49,6 +49,7 @@ from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.special import i0e
 
 from qpctl.fformation import FFormation, meeting_point
 from qpctl.frames import wrap_angle
@@ -252,6 +253,34 @@ class DirectionLikelihood:
 
     def __call__(self, joy: Joystick, candidates: Array) -> Array:
         return _normalised(direction_weights(angles_to_joystick(joy, candidates)))
+
+
+@dataclass(frozen=True)
+class FittedDirectionLikelihood:
+    """(7.4) with the shape the real drivers show instead of the triangle: P(phi_t* | X_t, X_i)
+    proportional to the von Mises + uniform mixture
+
+        (1 - w) exp(kappa (cos phi_i* - 1)) / (2 pi I0e(kappa)) + w / (2 pi),
+
+    normalised over X_G. The defaults are fitted to the WHILL drivers of
+    ../shared/data/wheelchair_joystick while they turn (``scripts/fit_joystick.py``, its
+    ``likelihood.turning.von_mises_uniform``: the direction travelled over the next 2 s against
+    the stick's): held out one driver at a time, -0.18 nats per instant against the triangle's
+    -1.22. A driver's stick points where the chair then goes to within a few degrees (the
+    uniform share w is the rest), so a goal 40 degrees off the stick is 0.022 times as likely as
+    one dead ahead, where the triangle still gives it 0.78."""
+
+    kappa: float = 16.942
+    uniform: float = 0.0259
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.kappa) and self.kappa > 0 and 0.0 <= self.uniform <= 1.0):
+            raise ValueError("fitted likelihood: kappa > 0 and the uniform weight in [0, 1]")
+
+    def __call__(self, joy: Joystick, candidates: Array) -> Array:
+        phi = angles_to_joystick(joy, candidates)
+        vm = np.exp(self.kappa * (np.cos(phi) - 1.0)) / (2.0 * np.pi * i0e(self.kappa))
+        return _normalised((1.0 - self.uniform) * vm + self.uniform / (2.0 * np.pi))
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ sampled every 0.25 degrees and the drive every 5 mm, the stop depth searched on 
 then on a 2 mm grid around the best). A run that fails where that manoeuvre keeps a margin fails
 because of the planner.
 
-    python scripts/eval_doors.py [--starts 10] [--seed 0] [--jobs 2] [--modes autonomous qp] [--table]
+    python scripts/eval_doors.py [--starts 10] [--seed 0] [--jobs 2] [--modes autonomous qp] [--duration 30] [--table]
 
 (the starts depend on ``--seed`` and ``--starts`` only, so a subset of the modes runs on the same starts)
 
@@ -116,10 +116,11 @@ def feasible(world: World, foot: Footprint) -> dict:
     return {"stop_depth": round(float(fine[k]), 3), "clearance": round(float(margins[k]), 4)}
 
 
-def scenario(base: dict, width: float, door: float, side: str, mode: str, start, seed: int) -> Scenario:
+def scenario(base: dict, width: float, door: float, side: str, mode: str, start, seed: int,
+             duration: float = DURATION) -> Scenario:
     wall_y = width / 2 if side == "left" else -width / 2
     goal = (DOOR_AT, wall_y + (BEYOND if side == "left" else -BEYOND))
-    data = {**base, "name": f"doors_{width}_{door}_{side}", "mode": mode, "seed": seed, "duration": DURATION,
+    data = {**base, "name": f"doors_{width}_{door}_{side}", "mode": mode, "seed": seed, "duration": duration,
             "world": {"corridor": {"width": width, "length": LENGTH,
                                    "doors": [{"side": side, "at": DOOR_AT, "width": door}]}},
             "robot": {**base["robot"], "start": start},
@@ -166,7 +167,7 @@ def one(job) -> dict:
             "faults": faults}
 
 
-def evaluate(n: int, seed: int, jobs: int, modes: tuple[str, ...] = MODES) -> dict:
+def evaluate(n: int, seed: int, jobs: int, modes: tuple[str, ...] = MODES, duration: float = DURATION) -> dict:
     base, base_dir = base_scenario()
     foot = Footprint()
     rng = np.random.default_rng(seed)
@@ -176,7 +177,8 @@ def evaluate(n: int, seed: int, jobs: int, modes: tuple[str, ...] = MODES) -> di
         s = starts(world, foot, n, rng)
         for mode in modes:
             cases.append((width, door, side, mode, world if mode == modes[0] else None))
-            work += [(str(base_dir), scenario(base, width, door, side, mode, st, seed + i)) for i, st in enumerate(s)]
+            work += [(str(base_dir), scenario(base, width, door, side, mode, st, seed + i, duration))
+                     for i, st in enumerate(s)]
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         worlds = [c[4] for c in cases if c[4] is not None]
         manoeuvres = dict(zip(map(id, worlds), pool.map(feasible, worlds, [foot] * len(worlds))))
@@ -199,7 +201,7 @@ def evaluate(n: int, seed: int, jobs: int, modes: tuple[str, ...] = MODES) -> di
                      "bound_violations": sum(r["violations"] for r in rs), "fault_ticks": faults,
                      "door_wall_line_min": round(min(r["wall_line"] for r in rs), 4),
                      "door_wall_line_max_of_runs": round(max(r["wall_line"] for r in rs), 4)})
-    return {"starts": n, "seed": seed, "planner": base["planner"], "feasible": feas, "rows": rows}
+    return {"starts": n, "seed": seed, "duration": duration, "planner": base["planner"], "feasible": feas, "rows": rows}
 
 
 def table(out: dict) -> str:
@@ -220,11 +222,12 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--modes", nargs="+", choices=CHOICES, default=list(MODES))
+    ap.add_argument("--duration", type=float, default=DURATION, help="seconds a run may take")
     ap.add_argument("--table", action="store_true")
     args = ap.parse_args()
-    if args.starts < 1 or args.jobs < 1 or args.seed < 0:
-        ap.error("--starts and --jobs must be >= 1 and --seed >= 0")
-    out = evaluate(args.starts, args.seed, args.jobs, tuple(args.modes))
+    if args.starts < 1 or args.jobs < 1 or args.seed < 0 or not args.duration > 0:
+        ap.error("--starts and --jobs must be >= 1, --seed >= 0 and --duration > 0")
+    out = evaluate(args.starts, args.seed, args.jobs, tuple(args.modes), args.duration)
     print(json.dumps(out))
     if args.table:
         print(table(out))

@@ -339,13 +339,14 @@ class PlannerSpec(Strict):
 class IntentionSpec(Strict):
     """``intention``: the predictor (``bayes``, intent.goals; ``hindsight``, the baseline of
     intent.hindsight), its ``params``, the likelihood of the bayes predictor (``direction``: (7.4)
-    corrected; ``learned``: exp(-theta^T f) of (8.6) with ``theta`` over the features of
+    corrected; ``fitted``: (7.4) with the real drivers' von Mises + uniform shape; ``learned``:
+    exp(-theta^T f) of (8.6) with ``theta`` over the features of
     intent.irl.DEFAULT_FEATURES), the known goals, the planner, and ``confidence``: ``predicted``
     (P_g weighs the assistance, 7.2.3) or ``one`` (P_g = 1, the assistance of (7.8)-(7.9) alone)."""
 
     predictor: Literal["bayes", "hindsight"] = "bayes"
     params: dict[str, Any] = {}
-    likelihood: Literal["direction", "learned"] = "direction"
+    likelihood: Literal["direction", "fitted", "learned"] = "direction"
     theta: list[float] | None = None
     goals: GoalsSpec = GoalsSpec()
     planner: PlannerSpec = PlannerSpec()
@@ -378,12 +379,16 @@ class NavigationPlannerSpec(Strict):
     """``planner``: the planner whose tracked plan is the navigation run's reference v_r (issue
     12, sim.planning): ``riskrrt`` (planners.riskrrt, thesis 5.3.3), a plan every ``period``
     seconds from the snapshot of that tick, delivered ``budget`` seconds later (rounded up to
-    ticks, at least one), each grown for ``iterations`` RRT iterations (reproducible)."""
+    ticks, at least one), each grown for ``iterations`` RRT iterations (reproducible), keeping
+    ``wall_margin`` metres from walls and door frames (None: ``RiskModel``'s default, the
+    tracker's allowance, in mode autonomous, and ``sim.planning.SHARED_WALL_MARGIN`` in the
+    shared modes)."""
 
     name: Literal["riskrrt"] = "riskrrt"
     period: float = Field(0.3, gt=0)  # s; the tree's node step (peers.md: 0.3 s)
     budget: float = Field(0.08, ge=0)  # s; the planning time a cycle stands for
     iterations: int = Field(300, ge=1)
+    wall_margin: float | None = Field(None, ge=0, allow_inf_nan=False)  # m
 
     @model_validator(mode="after")
     def _budget(self) -> "NavigationPlannerSpec":

@@ -34,8 +34,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from intent.base import ShortTermGoal, Surroundings
-from intent.goals import (CostLikelihood, DirectionLikelihood, GoalParams, ShortTermGoalPredictor, meeting_goals,
-                          stick_from_command)
+from intent.goals import (CostLikelihood, DirectionLikelihood, FittedDirectionLikelihood, GoalParams,
+                          ShortTermGoalPredictor, meeting_goals, stick_from_command)
 from intent.hindsight import HindsightParams, HindsightPredictor
 from intent.irl import FeatureMap, LinearCost
 from planners.base import Planner
@@ -85,8 +85,9 @@ class IntentionSetup:
     @property
     def likelihood(self):
         s = self.spec
-        return CostLikelihood(LinearCost(np.array(s.theta), FeatureMap())) if s.likelihood == "learned" \
-            else DirectionLikelihood()
+        if s.likelihood == "learned":
+            return CostLikelihood(LinearCost(np.array(s.theta), FeatureMap()))
+        return FittedDirectionLikelihood() if s.likelihood == "fitted" else DirectionLikelihood()
 
 
 def build_intention(spec: IntentionSpec, world: World, robot: Unicycle, dt: float, n_groups: int) -> IntentionSetup:

@@ -42,6 +42,14 @@ from .config import NavigationPlannerSpec
 Array = NDArray[np.float64]
 
 PLANNER_STREAM = 12  # the planner's generator: default_rng([seed, PLANNER_STREAM]), apart from the users'
+# The wall margin of a shared mode's planner (a planner block without wall_margin). The margin is
+# the tracker's allowance: in mode autonomous the chair drives the tracked plan, and RiskModel's
+# default keeps it off the doorposts (scripts/eval_doors.py: no touch in 120 runs, one without).
+# In a shared mode the command sent is the blend (7.7), not the plan, and the QP modes' safety
+# levels hold the footprint off the walls on every tick: there the margin only took room, the
+# blended pose came within it of the frame, every branch started in collision, and 12 of 120
+# `qp` runs stood in the doorway for 60 s (none touched with or without it).
+SHARED_WALL_MARGIN = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,11 +68,17 @@ class PlannerSetup:
 
 
 def build_planner(spec: NavigationPlannerSpec, segments: Array, robot: Unicycle, dt: float,
-                  personal: PersonalSpace | None = None, interaction: InteractionSpace | None = None) -> PlannerSetup:
+                  personal: PersonalSpace | None = None, interaction: InteractionSpace | None = None,
+                  autonomous: bool = True) -> PlannerSetup:
     """The setup of ``spec`` for ``robot`` among the wall ``segments`` at control period ``dt``;
     ``personal`` and ``interaction``: the social spaces of a run with people (None: the planner's
-    defaults, which matter only with people)."""
+    defaults, which matter only with people); ``autonomous``: whether the chair drives the plan
+    alone (mode autonomous), which sets the wall margin the spec leaves open
+    (``SHARED_WALL_MARGIN`` otherwise)."""
     spaces = {k: v for k, v in (("personal", personal), ("interaction", interaction)) if v is not None}
+    margin = spec.wall_margin if spec.wall_margin is not None else (None if autonomous else SHARED_WALL_MARGIN)
+    if margin is not None:
+        spaces["wall_margin"] = margin
     risk = RiskModel(footprint=robot.footprint, social="cost", **spaces)
     config = RiskRRTConfig(limits=robot.limits, risk=risk)
     return PlannerSetup(spec, config, np.asarray(segments, dtype=float).reshape(-1, 4), dt)

@@ -109,7 +109,8 @@ def prepare(scn: Scenario, base: Path, mode: str | None = None, seed: int | None
         except ValueError as exc:
             raise ConfigError(f"world: {exc}") from None
     interaction = social.interaction() if social is not None else None
-    planner = (build_planner(scn.planner, world.segments, robot, scn.dt, personal, interaction)
+    planner = (build_planner(scn.planner, world.segments, robot, scn.dt, personal, interaction,
+                             autonomous=scn.mode == "autonomous")
                if scn.planner is not None else None)
     return Setup(scn, world, robot, cams, models, ctrl, door, laser, personal, interaction, intention, planner,
                  load_replay(scn, base, robot.footprint))

@@ -181,6 +181,34 @@ def test_driving_into_a_standing_person_is_a_collision_while_moving_and_ends_onc
     assert d[0] == 0.0 and BODY_RADIUS > 0
 
 
+
+def test_who_made_a_contact_is_told_by_the_closing_speeds():
+    """Driving into a standing person is the chair's contact; a person walking into the chair at
+    rest, and a runner overtaking the chair from behind at 1.5 m/s while it drives away at 0.5 m/s,
+    are not (the chair's closing speed is 0 and -0.5 m/s)."""
+    standing = replay_of([(0.0, 4, 3.0, 0.1), (20.0, 4, 3.0, 0.1)])
+    walking_in = replay_of([(0.0, 3, 5.0, 0.0), (10.0, 3, -5.0, 0.0)])
+    runner = replay_of([(0.0, 5, -3.0, 0.0), (10.0, 5, 12.0, 0.0)])
+    assert measure(straight(0.5, 10.0), standing, FP).chair_collisions == 1
+    assert measure(straight(0.0, 10.0), walking_in, FP).chair_collisions == 0
+    m = measure(straight(0.5, 10.0), runner, FP)
+    assert (m.collisions, m.stopped_collisions, m.chair_collisions) == (1, 0, 0)
+
+
+@pytest.mark.parametrize("heading", [0.0, 1.0, -2.5])
+def test_closing_speeds_of_a_turning_chair_in_closed_form(heading):
+    """The chair turning in place at 1 rad/s, a person 0.25 m beside its front-left corner
+    (0.85, 0.35) walking at it at 1 m/s: the corner moves at omega x (0.85, 0.35) = (-0.35, 0.85),
+    so the chair closes at 0.85 m/s and the person at 1 m/s, whatever the heading."""
+    from planners.crowds.measures import closing_speeds
+
+    c, s = math.cos(heading), math.sin(heading)
+    rot = np.array([[c, -s], [s, c]])
+    centre = rot @ np.array([0.85, 0.6])
+    chair, person = closing_speeds(FP, np.array([0.0, 0.0, heading]), np.array([0.0, 1.0]), centre,
+                                   rot @ np.array([0.0, -1.0]))
+    assert chair == pytest.approx(0.85, abs=1e-12) and person == pytest.approx(1.0, abs=1e-12)
+
 def test_a_walking_pairs_ospace_crossed_head_on():
     """Two people walk side by side toward the chair (along -x at 1 m/s, at y = +-0.9); their O-space
     (``qpctl.fformation``) is centred 0.7 m ahead of them on y = 0 with radius

@@ -12,6 +12,7 @@ from intent.base import GoalPredictor, ShortTermGoal, Surroundings
 from intent.goals import (
     CostLikelihood,
     DirectionLikelihood,
+    FittedDirectionLikelihood,
     GoalParams,
     ShortTermGoalPredictor,
     axes_toward,
@@ -114,22 +115,42 @@ def test_known_goals_beyond_D_get_zero_prior():
 
 @settings(max_examples=60)
 @given(heading=st.floats(-np.pi, np.pi), rel=st.floats(-np.pi / 2, np.pi / 2), s=st.floats(0.1, 1.0),
-       d=st.floats(0.6, 2.9), learned=st.booleans())
-def test_goal_straight_ahead_beats_one_behind(heading, rel, s, d, learned):
+       d=st.floats(0.6, 2.9), likelihood=st.sampled_from(["direction", "fitted", "learned"]))
+def test_goal_straight_ahead_beats_one_behind(heading, rel, s, d, likelihood):
     """Two known goals at the same distance, one along the joystick direction and one opposite:
-    the one ahead wins, under (7.4) and under a learned exp(-C_U) (8.6) alike (both candidates:
-    the default would leave the one behind out as passed, test_a_goal_driven_past_is_dropped)."""
+    the one ahead wins, under (7.4), under its fitted shape and under a learned exp(-C_U) (8.6)
+    alike (both candidates: the default would leave the one behind out as passed,
+    test_a_goal_driven_past_is_dropped)."""
     state = _state(1.0, -2.0, heading)
     v_op = command_from_stick(axes_toward(rel, s), U_MIN, U_MAX)
     joy = joystick(state, stick_from_command(v_op, U_MIN, U_MAX), P.deadband)
     ahead = state[:2] + d * np.array([np.cos(joy.direction), np.sin(joy.direction)])
     behind = state[:2] - d * np.array([np.cos(joy.direction), np.sin(joy.direction)])
     params = GoalParams(known_goals=[[*behind, 0.0], [*ahead, 0.0]], n_random=0, drop_passed=False)
-    cost = LinearCost(np.array([1.0, 2.0, 3.0, 0.5, 1.0])) if learned else None
-    lik = CostLikelihood(cost) if learned else DirectionLikelihood()
+    lik = {"direction": DirectionLikelihood(), "fitted": FittedDirectionLikelihood(),
+           "learned": CostLikelihood(LinearCost(np.array([1.0, 2.0, 3.0, 0.5, 1.0])))}[likelihood]
     g = predict_goal(params, state, v_op, Surroundings(), None, np.random.default_rng(0), lik)
     assert g.index == 1 and g.posterior[1] > g.posterior[0]
 
+
+@pytest.mark.parametrize("kappa, w", [(16.942, 0.0259), (2.0, 0.0), (50.0, 0.5)])
+def test_the_fitted_likelihood_is_the_von_mises_uniform_mixture(kappa, w):
+    """Against scipy.stats.vonmises (independent of the exponentially scaled form used): the
+    weights over candidates all round the circle are the mixture's density, normalised."""
+    from scipy.stats import vonmises
+
+    state = _state(0.5, -1.0, 0.7)
+    joy = joystick(state, np.array([1.0, 0.0]), P.deadband)  # straight ahead: direction = heading
+    phi = np.linspace(-np.pi, np.pi, 37)[:-1]
+    cands = np.column_stack([state[0] + 2 * np.cos(0.7 + phi), state[1] + 2 * np.sin(0.7 + phi), np.zeros_like(phi)])
+    got = FittedDirectionLikelihood(kappa, w)(joy, cands)
+    density = (1 - w) * vonmises.pdf(phi, kappa) + w / (2 * np.pi)
+    np.testing.assert_allclose(got, density / density.sum(), rtol=1e-9)
+    assert np.argmax(got) == np.argmin(np.abs(phi))
+    with pytest.raises(ValueError):
+        FittedDirectionLikelihood(kappa=0.0)
+    with pytest.raises(ValueError):
+        FittedDirectionLikelihood(uniform=1.5)
 
 def test_the_joystick_direction_is_where_the_command_bends_the_chair():
     """The reversing rule: for any command, the chord of the arc the command drives over a short

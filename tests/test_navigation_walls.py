@@ -111,6 +111,22 @@ def test_on_risk_rrt_s_plan_the_qp_mode_passes_a_door_without_touching_its_frame
     assert run.result["metrics"]["collisions"] == 0 and np.min(run.rows["clearance"]) > 0.01
 
 
+
+def test_the_planner_alone_keeps_its_wall_margin_through_a_door_it_once_clipped():
+    """scripts/eval_doors.py's autonomous run that touched (1.8 m corridor, 1.0 m door on the
+    right, its third start): the plan passed the doorpost by 2.1 cm at 0.75 m/s with omega at
+    its bound, nothing left for the tracker's feedback, and the chair's corner met the post
+    (clearance 0 at t = 4.25 s). With the wall margin the plans keep 3 cm, and the run keeps
+    more than a centimetre."""
+    scn, base = load_scenario("door_riskrrt")
+    data = scn.model_dump(mode="json")
+    data["world"]["corridor"].update(width=1.8, length=12.0, doors=[{"side": "right", "at": 6.0, "width": 1.0}])
+    data.update(mode="autonomous", seed=2, duration=30.0)
+    data["robot"]["start"] = [3.470628, 0.398503, -0.137611]
+    data["user"].update(goal=[6.0, -2.4], route=[[6.0, 0.0]])
+    run = simulate(prepare(validate(Scenario, data, "scenario"), base))
+    assert run.result["metrics"]["reached_goal"] and np.min(run.rows["clearance"]) > 0.01
+
 @pytest.fixture(scope="module")
 def door_route():
     scn, base = load_scenario("door_riskrrt")

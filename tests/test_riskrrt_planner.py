@@ -298,6 +298,26 @@ def test_between_nodes_of_equal_cost_the_oldest_is_chosen_whatever_the_order_lis
     assert {table.best(o, goal, weights, 0.5) for o in orders} == {1}
 
 
+def test_with_every_branch_hit_at_its_first_node_the_one_that_gets_clear_is_chosen():
+    """The chair already inside the walls' margin: every branch meets an obstacle at its first
+    node, so S = 0 on all and their first obstacle nodes come at once. The branch that leaves the
+    obstacle after one node beats the one that stays in it toward the goal (the least J alone
+    drove on into the door frame, door run 1.8 / 1.0 m / right, start 2)."""
+    from planners.riskrrt.tree import Goal, NodeTable, Weights
+
+    root = (0.0, 0.0, 0.0, 0.5, 0.0)
+    table = NodeTable(root, 1)
+    on = table.add(0, (0.5, 0.0), 0.3, [(0.15, 0.0, 0.0, 0.5, 0.0)])  # toward the goal, hit
+    on = table.add(on, (0.5, 0.0), 0.6, [(0.3, 0.0, 0.0, 0.5, 0.0)])  # still hit
+    back = table.add(0, (0.2, 0.0), 0.3, [(0.1, 0.0, 0.0, 0.2, 0.0)])  # braking, hit
+    back = table.add(back, (0.0, 0.0), 0.6, [(0.12, 0.0, 0.0, 0.0, 0.0)])  # clear
+    hit = {1, 2, 3}
+    table.evaluate(lambda poses, times, slots: (
+        np.array([1.0 if k in hit else 0.0 for k in range(1, 5)]), np.zeros(4)))
+    goal = Goal.of((3.0, 0.0), 0.5)
+    assert table.best(np.arange(1, 5), goal, Weights(), 0.1, lookahead=0.6) == 0  # none alive
+    assert table.safest(goal, Weights(), lookahead=0.6) == back
+
 @pytest.mark.parametrize("bearing", [80.0, -120.0, 180.0])
 def test_a_near_goal_to_the_side_is_reached_by_turning_in_place_not_by_a_loop(bearing):
     """The goal 0.6 m away at ``bearing`` degrees off the heading, nobody and no wall around: a

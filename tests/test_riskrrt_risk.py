@@ -19,6 +19,7 @@ from planners.riskrrt.risk import (
     node_risk,
     person_collision_probability,
     personal_space_probability,
+    risk_at,
     static_collision,
 )
 from planners.riskrrt.social_maximum import world_points
@@ -230,6 +231,31 @@ def test_static_test_equals_a_plain_loop_of_exact_polygon_distances():
     assert static_collision(FP, [[0.0, 0.0, 0.0]], np.zeros((0, 4)))[0] == 0.0
 
 
+
+@pytest.mark.parametrize("margin", [0.0, 0.03, 0.08])
+def test_walls_are_kept_at_the_wall_margin_by_exact_distance(margin):
+    """The static risk counts a wall within ``wall_margin`` of the footprint (the tracker's
+    allowance): against sim.geometry's exact polygon-segment distance (independent), every pose
+    nearer than the margin is a collision, and none farther than margin sqrt(2) (the footprint is
+    grown as a rectangle, whose corners reach that far along the diagonal)."""
+    rng = np.random.default_rng(5)
+    model = RiskModel(wall_margin=margin)
+    segments = np.array([[0, 1, 6, 1], [0, -1, 6, -1], [2.0, 0.35, 2.0, 0.35], [4, -0.2, 5, 0.4]])
+    n = 2000
+    poses = np.column_stack([rng.uniform(-0.5, 6.5, n), rng.uniform(-1.2, 1.2, n), rng.uniform(-np.pi, np.pi, n)])
+    got = risk_at(model, poses, predict_constant_velocity(people_from_scene(social_scene([], [], [])), 0.3, 0.3)
+                  .at(np.zeros(n)), segments).static
+    corners = FP.corners()
+    exact = np.array([min(polygon_segment_distance(footprint_world(p, corners), s[:2], s[2:]) for s in segments)
+                      for p in poses])
+    assert np.all(got[exact <= margin] == 1.0)
+    assert np.all(got[exact > margin * np.sqrt(2.0) + 1e-12] == 0.0)
+    band = (exact > 0.0) & (exact <= margin)
+    assert band.any() == (margin > 0)  # the margin's band is exercised where there is one
+    for gap, hit in ((0.5 * margin, True), (margin + 1e-3, False)):  # a wall along the side (touching is a hit)
+        side = FP.width / 2 + gap
+        assert static_collision(model.walls_footprint, [[0.0, 0.0, 0.0]], [[-1.0, side, 2.0, side]])[0] == hit
+
 # -- nodes and branches -------------------------------------------------------------------------------------
 
 def scene_prediction(social_force: bool):
@@ -301,5 +327,8 @@ def test_risk_model_is_checked():
         RiskModel(social_weight=1.5)
     with pytest.raises(ValueError):
         RiskModel(arc_segments=0)
+    for bad in (-0.01, float("nan"), float("inf")):
+        with pytest.raises(ValueError):
+            RiskModel(wall_margin=bad)
     with pytest.raises(ValueError):
         person_collision_probability(FP, [[0, 0, 0]], [[[np.nan, 0.0]]], [[np.eye(2)]], [R])

@@ -100,11 +100,30 @@ def _scenario_file(tmp_path: Path, planner) -> Path:
     return path
 
 
+def test_the_planner_blocks_wall_margin_reaches_the_planners_wall_test():
+    from planners.riskrrt import RiskModel
+    from qpctl.robots import Unicycle
+    from sim.config import NavigationPlannerSpec
+    from sim.planning import SHARED_WALL_MARGIN, build_planner
+
+    walls = np.zeros((0, 4))
+    chosen = build_planner(NavigationPlannerSpec(wall_margin=0.05), walls, Unicycle(), 0.05).config.risk
+    default = build_planner(NavigationPlannerSpec(), walls, Unicycle(), 0.05).config.risk
+    shared = build_planner(NavigationPlannerSpec(), walls, Unicycle(), 0.05, autonomous=False).config.risk
+    chosen_shared = build_planner(NavigationPlannerSpec(wall_margin=0.05), walls, Unicycle(), 0.05,
+                                  autonomous=False).config.risk
+    assert chosen.wall_margin == 0.05 and chosen.walls_footprint.width == pytest.approx(chosen.footprint.width + 0.1)
+    assert default.wall_margin == RiskModel().wall_margin > 0
+    assert shared.wall_margin == SHARED_WALL_MARGIN and chosen_shared.wall_margin == 0.05
+
+
 @pytest.mark.parametrize("planner, word", [
     ({"name": "prm"}, "planner.name"),
     ({"period": 0.0}, "planner.period"),
     ({"budget": -0.1}, "planner.budget"),
     ({"iterations": 0}, "planner.iterations"),
+    ({"wall_margin": -0.01}, "planner.wall_margin"),
+    ({"wall_margin": float("inf")}, "planner.wall_margin"),
     ({"budget": 0.5, "period": 0.3}, "longer than the period"),
     ({"period": 0.01, "budget": 0.0}, "shorter than dt"),
     ({"horizon": 5.0}, "horizon"),

@@ -16,7 +16,14 @@ into or exit from a zone).
   whose chair speed |v| (the command held into t_k) was at most ``STOPPED_SPEED``: the person walked
   into a chair that was (nearly) at rest; ``sudden_collisions`` those with a person first annotated
   less than ``SUDDEN`` seconds before (someone the recording has appear next to the chair, where a
-  sensor would have seen them coming). Replayed people do not react, so a contact may be theirs.
+  sensor would have seen them coming). Replayed people do not react, so a contact may be theirs;
+  ``chair_collisions`` counts the events the chair made: at the contact, with n the unit vector
+  from the footprint's point nearest the person's centre to that centre (from the rectangle's
+  centre when the centre lies inside it), the chair's closing speed s_c = v_P . n, v_P that point's
+  velocity under the command held into t_k (v along the heading plus omega x its lever arm), and the
+  person's s_j = -v_j . n (the replay's velocity): the chair made it iff s_c > 0 and s_c >= s_j, it
+  drove at least half of the approach. A chair fleeing a runner who overtakes it (s_c < 0) or
+  crossed by someone faster than it closes did not.
 * Hall's zones (5.3.1, ``planners.social_costs.hall_zone``: a boundary belongs to the inner zone):
   ``intimate_share``, the share of ticks whose nearest person lies at d <= 0.45 m;
   ``personal_share``, at 0.45 < d <= 1.2 m.
@@ -85,6 +92,7 @@ class Measures:
     collisions: int
     stopped_collisions: int
     sudden_collisions: int
+    chair_collisions: int
     min_distance: float
     intimate_share: float
     personal_share: float
@@ -136,7 +144,7 @@ def measure(trace: Trace, replay: CrowdReplay, footprint: Footprint, *, toleranc
     geo = geometry(trace, replay, footprint, interaction)
     n = trace.commands.shape[0]
     nearest = np.array([d.min() if d.size else math.inf for d in geo.distances])
-    collisions, stopped, sudden = _contacts(geo, trace, replay, radius)
+    collisions, stopped, sudden, chair = _contacts(geo, trace, replay, footprint, radius)
     xy = trace.poses[:, :2]
     to_goal = np.hypot(*(xy - trace.goal).T)
     hit = np.flatnonzero(to_goal <= tolerance)
@@ -150,7 +158,7 @@ def measure(trace: Trace, replay: CrowdReplay, footprint: Footprint, *, toleranc
     return Measures(
         reached=reached,
         time_to_goal=float(trace.times[hit[0]] - trace.times[0]) if reached else None,
-        collisions=collisions, stopped_collisions=stopped, sudden_collisions=sudden,
+        collisions=collisions, stopped_collisions=stopped, sudden_collisions=sudden, chair_collisions=chair,
         min_distance=float(nearest.min()) if nearest.size else math.inf,
         intimate_share=float(np.sum(near <= HALL_INTIMATE)) / ticks,
         personal_share=float(np.sum((near > HALL_INTIMATE) & (near <= HALL_PERSONAL))) / ticks,
@@ -162,20 +170,43 @@ def measure(trace: Trace, replay: CrowdReplay, footprint: Footprint, *, toleranc
         duration=float(trace.times[-1] - trace.times[0]))
 
 
-def _contacts(geo: Geometry, trace: Trace, replay: CrowdReplay, radius: float) -> tuple[int, int, int]:
+def _contacts(geo: Geometry, trace: Trace, replay: CrowdReplay, footprint: Footprint,
+              radius: float) -> tuple[int, int, int, int]:
     """(contact events, those with the chair at most ``STOPPED_SPEED``, those with a person
-    annotated for less than ``SUDDEN``) (module docstring)."""
-    events = stopped = sudden = 0
+    annotated for less than ``SUDDEN``, those the chair made) (module docstring)."""
+    events = stopped = sudden = chair = 0
     first_seen = dict(zip(replay.ids.tolist(), replay.start.tolist()))
     before: set[int] = set()
     for k, (d, ids) in enumerate(zip(geo.distances, geo.ids)):
         now = set(ids[d < radius].tolist())
+        u = trace.commands[k - 1] if k > 0 else np.zeros(2)
         for pid in now - before:
             events += 1
-            stopped += int((abs(float(trace.commands[k - 1, 0])) if k > 0 else 0.0) <= STOPPED_SPEED)
+            stopped += int(abs(float(u[0])) <= STOPPED_SPEED)
             sudden += int(float(trace.times[k]) - first_seen[pid] < SUDDEN)
+            people = replay.at(float(trace.times[k]))
+            j = int(np.flatnonzero(people.ids == pid)[0])
+            s_chair, s_person = closing_speeds(footprint, trace.poses[k], u, people.positions[j], people.velocities[j])
+            chair += int(s_chair > 0.0 and s_chair >= s_person)
         before = now
-    return events, stopped, sudden
+    return events, stopped, sudden, chair
+
+
+def closing_speeds(footprint: Footprint, pose: Array, command: Array, centre: Array,
+                   velocity: Array) -> tuple[float, float]:
+    """(s_c, s_j): how fast the chair at ``pose`` under ``command`` (v, omega) and the person at
+    ``centre`` walking at ``velocity`` close the gap between them (module docstring)."""
+    box, half = footprint_box(footprint)
+    local = to_box_frame(footprint, np.asarray(pose, dtype=float)[None, :], np.reshape(centre, (1, 1, 2)))[0, 0]
+    near = np.clip(local, -half, half)
+    gap = local - near if np.any(local != near) else local
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    arm = box + near  # the nearest point in the robot frame, from the reference point
+    n = np.array([c * gap[0] - s * gap[1], s * gap[0] + c * gap[1]])
+    n = n / (np.linalg.norm(n) or 1.0)
+    v, w = float(command[0]), float(command[1])
+    point_velocity = v * np.array([c, s]) + w * np.array([-(s * arm[0] + c * arm[1]), c * arm[0] - s * arm[1]])
+    return float(point_velocity @ n), float(-np.asarray(velocity, dtype=float) @ n)
 
 
 def _mean_jerk(xy: Array, dt: float) -> float:

@@ -655,7 +655,7 @@ class RiskRRT:
         risk = node_risk(c.risk, poses, times, scene.prediction, scene.segments)
         at_end = risk.collision
         if slots.shape[1] and scene.segments.shape[0]:
-            hits = static_collision(c.risk.footprint, slots.reshape(-1, 3), scene.segments)
+            hits = static_collision(c.risk.walls_footprint, slots.reshape(-1, 3), scene.segments)
             at_end = node_collision(hits.reshape(slots.shape[:2]).max(axis=1), at_end)
         discomfort = risk.discomfort if c.risk.social == "cost" else np.zeros(len(at_end))
         return capped(at_end, c.max_node_risk), discomfort

@@ -27,8 +27,14 @@ For the footprint at poses ``[x, y, theta]`` (N, 3) at times t (N,), against a `
   The space moves with the predicted mean, heading and speed of its person (group); the maxima
   are ``social_maximum``'s (exact for the O-space and for a personal space with the hard
   front/rear split, within 0.8 % of the peak with the default blend).
-* ``static_collision``: 1 where the footprint meets a wall, door-frame or doorpost segment
-  (``walls.footprint_hits``, exact), else 0. ``bench/riskrrt_static.py`` chose it over python-fcl.
+* ``static_collision``: 1 where the footprint grown by ``wall_margin`` meets a wall, door-frame or
+  doorpost segment (``walls.footprint_hits``, exact), else 0. ``bench/riskrrt_static.py`` chose it
+  over python-fcl. The margin is the tracker's allowance: a plan is followed, not replayed, and
+  the chair's footprint strays from the planned one by the tracking error (up to 4.5 cm of
+  position in the door runs of ``scripts/eval_doors.py``, and a heading error swings the corners
+  1 m from the axle): a plan that passed a doorpost by 2.1 cm at 0.75 m/s, with omega at its bound
+  and nothing left for the feedback, touched it. The default 3 cm keeps 2 cm of the 5 cm a side
+  that a 0.8 m door leaves the default chair.
 
 A node's probability of collision combines them as independent events,
 P_node = 1 - (1 - P_static) prod_j (1 - P_j) prod_j (1 - P_ps,j) prod_g (1 - P_is,g) (``social =
@@ -54,6 +60,7 @@ A person whose grown polygon lies more than ``_FAR_SIGMAS`` standard deviations 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -78,8 +85,8 @@ _FAR_SIGMAS = 9.0  # 1 - Phi(9) < 1e-18: a person this many sigmas beyond the po
 class RiskModel:
     """What a node's risk is computed with (module docstring): the ``footprint``, the social-space
     models (None: not a virtual obstacle), ``social_weight`` w in [0, 1], ``arc_segments`` k of
-    the grown footprint, and whether the social spaces count as probabilities of collision or as
-    a ``social`` cost (module docstring)."""
+    the grown footprint, whether the social spaces count as probabilities of collision or as
+    a ``social`` cost, and the ``wall_margin`` [m] kept from static obstacles (module docstring)."""
 
     footprint: Footprint = field(default_factory=Footprint)
     personal: PersonalSpace | None = field(default_factory=PersonalSpace)
@@ -87,6 +94,7 @@ class RiskModel:
     social_weight: float = 1.0
     arc_segments: int = 2
     social: Literal["probability", "cost"] = "probability"
+    wall_margin: float = 0.03
 
     def __post_init__(self) -> None:
         if not 0 <= self.social_weight <= 1:
@@ -95,6 +103,13 @@ class RiskModel:
             raise ValueError("risk model: social must be 'probability' or 'cost'")
         if self.arc_segments < 1:
             raise ValueError("risk model: arc_segments >= 1")
+        if not (math.isfinite(self.wall_margin) and self.wall_margin >= 0):
+            raise ValueError("risk model: wall_margin must be finite and >= 0")
+
+    @property
+    def walls_footprint(self) -> Footprint:
+        """The footprint static obstacles are tested against: grown by ``wall_margin``."""
+        return self.footprint.grown(self.wall_margin)
 
 
 @dataclass(frozen=True)
@@ -199,7 +214,7 @@ def risk_at(model: RiskModel, poses: ArrayLike, people: PredictedAt, segments: A
     if people.means.shape[0] != n:
         raise ValueError("risk: one prediction row per pose")
     fp = model.footprint
-    static = static_collision(fp, q, segments)
+    static = static_collision(model.walls_footprint, q, segments)
     bodies = person_collision_probability(fp, q, people.means, people.covariances, people.radii, model.arc_segments)
     n_people, n_groups = people.means.shape[1], people.group_centres.shape[1]
     personal = (np.zeros((n, n_people)) if model.personal is None else

@@ -48,8 +48,12 @@ at the goal): a short branch alive at its end may lead only into nodes in collis
 cannot stop or turn in time), and the cost of its end says nothing of that. With none such, the
 branch likeliest to survive the next seconds is chosen (``safest``): among the nodes at least the
 lookahead on (the latest, if none is), those whose branch meets its first obstacle node latest
-(capped at the lookahead), then of the highest S, then of the least J. Braking where one stands is
-the worst answer to someone walking into the chair: the people do not always stop for it.
+(capped at the lookahead), then with the fewest obstacle nodes, then of the highest S, then of the
+least J. Braking where one stands is the worst answer to someone walking into the chair: the people
+do not always stop for it. The count matters when every branch meets an obstacle at its first node
+(the chair already inside the walls' margin, or a person at arm's length): S is then 0 on all of
+them, and the least J alone chose the branch toward the goal, on through the door frame, over the
+one that brakes or backs out after one node.
 """
 
 from __future__ import annotations
@@ -129,6 +133,7 @@ class NodeTable:
         self.success = np.ones(64)
         self.discomfort = np.zeros(64)
         self.doom = np.full(64, math.inf)  # the time of the first obstacle node on the branch
+        self.hits = np.zeros(64)  # how many obstacle nodes the branch has
         self.evaluated = 1
 
     def __len__(self) -> int:
@@ -174,6 +179,7 @@ class NodeTable:
             self.success = np.concatenate([self.success, np.empty(grow)])
             self.discomfort = np.concatenate([self.discomfort, np.empty(grow)])
             self.doom = np.concatenate([self.doom, np.empty(grow)])
+            self.hits = np.concatenate([self.hits, np.empty(grow)])
         known = np.zeros(b, dtype=bool)
         known[:a] = True
         pending = np.ones(b - a, dtype=bool)
@@ -186,7 +192,9 @@ class NodeTable:
             else:
                 spent = times[rows] - np.asarray(self.time)[up]
                 self.discomfort[a + rows] = self.discomfort[up] + discomfort[rows] * spent
-            self.doom[a + rows] = np.where(p_node[rows] >= 1.0, np.minimum(self.doom[up], times[rows]), self.doom[up])
+            hit = p_node[rows] >= 1.0
+            self.doom[a + rows] = np.where(hit, np.minimum(self.doom[up], times[rows]), self.doom[up])
+            self.hits[a + rows] = self.hits[up] + hit
             known[a + rows] = True
             pending[rows] = False
         self.evaluated = b
@@ -229,8 +237,8 @@ class NodeTable:
     def safest(self, goal: Goal, weights: Weights, lookahead: float) -> int:
         """With no node alive (module docstring): among the evaluated nodes at least ``lookahead``
         seconds on (the latest ones, if none is), those whose first obstacle node comes latest
-        (capped at the lookahead), then of the highest success, then of the least (J); the root
-        when no node is evaluated."""
+        (capped at the lookahead), then with the fewest obstacle nodes, then of the highest
+        success, then of the least (J); the root when no node is evaluated."""
         n = self.evaluated
         if n <= 1:
             return 0
@@ -238,6 +246,8 @@ class NodeTable:
         nodes = np.flatnonzero(times >= min(lookahead, float(times.max())) - 1e-9) + 1
         survive = np.minimum(self.doom[nodes], lookahead)
         nodes = nodes[survive >= survive.max()]
+        hits = self.hits[nodes]
+        nodes = nodes[hits <= hits.min()]
         s = self.success[nodes]
         nodes = nodes[s >= s.max()]
         return int(nodes[int(np.argmin(self.costs(nodes, goal, weights)))])

@@ -15,7 +15,8 @@ run of bearings whose lanes lead back at least as far (for a door, its axis: the
 about it). Along that lane, the via points that the footprint reaches straight from the robot
 (sampled every ``lane_step``) and where it can turn in place from the heading it arrives with to
 the lane's (every ``_TURN_CHECK`` rad), with the footprint grown by the widest margin of
-``_VIA_MARGINS`` that leaves some (so the turn keeps what clearance the room gives), are kept, at
+``_VIA_MARGINS`` that leaves some (so the turn keeps what clearance the room gives; on top of the
+risk model's ``wall_margin``, which every wall test here keeps), are kept, at
 most ``rtr`` of them (the middle of the feasible ones first), and each gives a chain: turn in place
 toward the via point (braking first), drive to it arriving at rest, turn in place to face the goal,
 drive to the goal pursuing the lane's axis (the rotate-translate-rotate paths of differential
@@ -136,7 +137,7 @@ def way_in(c: RiskRRTConfig, motion: SlotModel, window: Window, root: Slot, goal
     r = np.arange(goal.tolerance, length + 0.5 * c.lane_step, c.lane_step)
     vx, vy = goal.position[0] + r * math.cos(bearing), goal.position[1] + r * math.sin(bearing)
     turning, driving = _via_sweeps(root, vx, vy, bearing, c.lane_step)
-    free = _clear_vias(c.risk.footprint, turning, driving, segments)
+    free = _clear_vias(c.risk.walls_footprint, turning, driving, segments)
     if free is None:
         return None
     order = free[np.argsort(np.abs(free - 0.5 * (free[0] + free[-1])), kind="stable")][:c.rtr]
@@ -157,7 +158,7 @@ def _steering_blocked(c: RiskRRTConfig, motion: SlotModel, window: Window, root:
         if (math.hypot(gx - state[0], gy - state[1]) <= goal.tolerance
                 or not window.contains(state[0], state[1])):
             break
-    return bool(footprint_hits(c.risk.footprint, np.array(poses), segments).any())
+    return bool(footprint_hits(c.risk.walls_footprint, np.array(poses), segments).any())
 
 
 def _lane(c: RiskRRTConfig, root: Slot, goal: Goal, segments: Array) -> tuple[float, float] | None:
@@ -199,7 +200,7 @@ def _lane_lengths(c: RiskRRTConfig, goal: Goal, bearings: Array, segments: Array
     ux, uy = np.cos(bearings), np.sin(bearings)
     poses = np.stack([gx + r[None, :] * ux[:, None], gy + r[None, :] * uy[:, None],
                       np.broadcast_to(bearings[:, None] + math.pi, (bearings.size, r.size))], axis=-1)
-    hits = footprint_hits(c.risk.footprint, poses.reshape(-1, 3), segments).reshape(bearings.size, r.size)
+    hits = footprint_hits(c.risk.walls_footprint, poses.reshape(-1, 3), segments).reshape(bearings.size, r.size)
     if not hits.any():
         return None
     first = np.where(hits.any(axis=1), hits.argmax(axis=1), r.size)
@@ -225,8 +226,9 @@ def _via_sweeps(root: Slot, vx: Array, vy: Array, bearing: float, step: float) -
 
 def _clear_vias(footprint: Footprint, turning: Array, driving: Array, segments: Array) -> NDArray[np.intp] | None:
     """The indices of the via points whose turn and drive (``_via_sweeps``) keep clear of the walls
-    with the footprint grown by the widest margin of ``_VIA_MARGINS`` that leaves some, down to
-    contact; None when none does even at contact."""
+    with the footprint (the planner's walls footprint, already grown by the risk model's wall
+    margin) grown by the widest margin of ``_VIA_MARGINS`` that leaves some, down to none; None
+    when none does even then."""
     for margin in _VIA_MARGINS:
         fp = footprint.grown(margin)
         blocked = (footprint_hits(fp, turning.reshape(-1, 3), segments).reshape(turning.shape[:2]).any(axis=1)
@@ -289,7 +291,7 @@ def turn_drive_chain(c: RiskRRTConfig, motion: SlotModel, window: Window, table:
             steps.append((command, t, ends))
             state = ends[-1]
     poses = np.vstack([np.array(root[:3])] + [np.asarray(ends)[:, :3] for _, _, ends in steps])
-    if footprint_hits(c.risk.footprint, _dense(poses), segments).any():
+    if footprint_hits(c.risk.walls_footprint, _dense(poses), segments).any():
         return []
     chain, parent = [], 0
     for command, t, ends in steps:
