@@ -46,9 +46,9 @@ PLANNER_STREAM = 12  # the planner's generator: default_rng([seed, PLANNER_STREA
 # the tracker's allowance: in mode autonomous the chair drives the tracked plan, and RiskModel's
 # default keeps it off the doorposts (scripts/eval_doors.py: no touch in 120 runs, one without).
 # In a shared mode the command sent is the blend (7.7), not the plan, and the QP modes' safety
-# levels hold the footprint off the walls on every tick: there the margin only took room, the
-# blended pose came within it of the frame, every branch started in collision, and 12 of 120
-# `qp` runs stood in the doorway for 60 s (none touched with or without it).
+# levels hold the footprint off the walls on every tick: there the margin only took room, and 12
+# of 120 `qp` runs on 0.9 and 1.0 m doors were still in the doorway after 60 s, partly through it
+# (none with no margin; none touched either way).
 SHARED_WALL_MARGIN = 0.0
 
 
