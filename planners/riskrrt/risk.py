@@ -30,9 +30,9 @@ For the footprint at poses ``[x, y, theta]`` (N, 3) at times t (N,), against a `
 * ``static_collision``: 1 where the footprint grown by ``wall_margin`` meets a wall, door-frame or
   doorpost segment (``walls.footprint_hits``, exact), else 0. ``bench/riskrrt_static.py`` chose it
   over python-fcl. The margin is the tracker's allowance: a plan is followed, not replayed, and
-  the chair's footprint strays from the planned one by the tracking error (up to 4.5 cm of
-  position in the door runs of ``scripts/eval_doors.py``, and a heading error swings the corners
-  1 m from the axle): a plan that passed a doorpost by 2.1 cm at 0.75 m/s, with omega at its bound
+  the chair's footprint strays from the planned one by the tracking error (centimetres in the
+  door runs of ``scripts/eval_doors.py``, and a heading error swings the corners 1 m from the
+  axle): a plan that passed a doorpost by 2.1 cm at 0.75 m/s, with omega at its bound
   and nothing left for the feedback, touched it. The default 3 cm keeps 2 cm of the 5 cm a side
   that a 0.8 m door leaves the default chair.
 
