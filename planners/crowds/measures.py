@@ -50,6 +50,7 @@ from planners.riskrrt.social_maximum import box_distance
 from planners.riskrrt.walls import footprint_box, to_box_frame
 from planners.social_costs import HALL_INTIMATE, HALL_PERSONAL, InteractionSpace
 from qpctl.fformation import BODY_RADIUS
+from qpctl.frames import rot_z
 from qpctl.robots import Footprint
 
 from .replay import CrowdReplay
@@ -200,12 +201,12 @@ def closing_speeds(footprint: Footprint, pose: Array, command: Array, centre: Ar
     local = to_box_frame(footprint, np.asarray(pose, dtype=float)[None, :], np.reshape(centre, (1, 1, 2)))[0, 0]
     near = np.clip(local, -half, half)
     gap = local - near if np.any(local != near) else local
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    arm = box + near  # the nearest point in the robot frame, from the reference point
-    n = np.array([c * gap[0] - s * gap[1], s * gap[0] + c * gap[1]])
+    r = rot_z(float(pose[2]))[:2, :2]
+    arm = r @ (box + near)  # the nearest point, from the reference point, in the world frame
+    n = r @ gap
     n = n / (np.linalg.norm(n) or 1.0)
     v, w = float(command[0]), float(command[1])
-    point_velocity = v * np.array([c, s]) + w * np.array([-(s * arm[0] + c * arm[1]), c * arm[0] - s * arm[1]])
+    point_velocity = v * r[:, 0] + w * np.array([-arm[1], arm[0]])
     return float(point_velocity @ n), float(-np.asarray(velocity, dtype=float) @ n)
 
 
