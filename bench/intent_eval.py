@@ -31,9 +31,12 @@ streams (ours replayed reproduces the online goals exactly: ``replay_reproduces_
   ``..._learned_real``: with the C_U learned the same way from the real WHILL drivers
   (../shared/data/wheelchair_joystick, intent.joystick_data; null when the data is absent);
   ``..._printed_rule``: ours with 7.2.2's re-prediction rule as printed (``drop_passed: false``:
-  a goal driven past is kept until d_max behind); ``..._fitted``: ours with (7.4)'s triangle
-  replaced by the real drivers' von Mises + uniform shape (``likelihood: fitted``,
-  intent.goals.FittedDirectionLikelihood), with ``goals_met_fitted``.
+  a goal driven past is kept until d_max behind). Ours reads the stick through the real
+  drivers' likelihood (``likelihood: fitted``, intent.goals.FittedDirectionLikelihood) and a
+  0.2 s filter (``stick_tau``, intent.stick_filter), the defaults; ``..._unfiltered``: the same
+  with ``stick_tau: 0``; ``..._triangle``: (7.4)'s triangle corrected, unfiltered
+  (``likelihood: direction``, ``stick_tau: 0``), the thesis's predictor, with
+  ``goals_met_triangle``.
 
 Sharing (``sharing``): per user and mode over the ``group`` and ``door_right`` routes and the
 evaluation seeds: (7.7)-(7.9) with P_g (``pg``: ``analytic``, ``confidence: predicted``), the
@@ -312,7 +315,9 @@ def main(argv: list[str] | None = None) -> int:
     theta = {u: learn_theta([w for w in watched if w["job"][0] == u and w["job"][2] in TRAIN_SEEDS], u, dt)
              for u in USERS}
     variants = {"ours": None, "baseline": {"predictor": "hindsight", "params": {}}, "learned": "learned",
-                "printed_rule": {"params": {"drop_passed": False}}, "fitted": {"likelihood": "fitted"}}
+                "printed_rule": {"params": {"drop_passed": False}},
+                "unfiltered": {"params": {"stick_tau": 0.0}},
+                "triangle": {"likelihood": "direction", "params": {"stick_tau": 0.0}}}
     if theta_real is not None:
         variants["learned_real"] = {"likelihood": "learned", "theta": [float(x) for x in theta_real]}
     per = {v: {u: {"within": 0, "counted": 0, "leads": []} for u in USERS} for v in variants}
@@ -372,12 +377,14 @@ def main(argv: list[str] | None = None) -> int:
         "lead_time_s_printed_rule": lead_of("printed_rule"),
         "direction_within_30deg_learned_real": share_of("learned_real") if theta_real is not None else None,
         "lead_time_s_learned_real": lead_of("learned_real") if theta_real is not None else None,
-        "direction_within_30deg_fitted": share_of("fitted"),
-        "lead_time_s_fitted": lead_of("fitted"),
+        "direction_within_30deg_unfiltered": share_of("unfiltered"),
+        "lead_time_s_unfiltered": lead_of("unfiltered"),
+        "direction_within_30deg_triangle": share_of("triangle"),
+        "lead_time_s_triangle": lead_of("triangle"),
         "goals_met": {"direction_within_30deg_at_least_0.85": (share_of("ours") or 0) >= 0.85,
                       "lead_time_above_baseline": (lead_of("ours") or 0) > (lead_of("baseline") or 0)},
-        "goals_met_fitted": {"direction_within_30deg_at_least_0.85": (share_of("fitted") or 0) >= 0.85,
-                             "lead_time_above_baseline": (lead_of("fitted") or 0) > (lead_of("baseline") or 0)},
+        "goals_met_triangle": {"direction_within_30deg_at_least_0.85": (share_of("triangle") or 0) >= 0.85,
+                               "lead_time_above_baseline": (lead_of("triangle") or 0) > (lead_of("baseline") or 0)},
         "replay_reproduces_online": replay_ok,
         "by_user": by_user,
         "learned_theta": {u: dict(zip(FeatureMap().names, np.round(t, 3).tolist())) for u, t in theta.items()},

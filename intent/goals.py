@@ -32,6 +32,11 @@ Where the printed text fails, the printed form is kept and a corrected one is th
   (``drop_passed``) also predicts anew once the held goal is behind the axle line in the
   direction the stick drives (passed), and known goals already passed are not candidates;
   ``drop_passed=False`` keeps the printed rule.
+* (7.4)'s triangle is an assumption the real drivers refute: their stick points where the chair
+  then goes to within a few degrees. The default likelihood is (7.4) with their fitted shape
+  (:class:`FittedDirectionLikelihood`), read through a 0.2 s low-pass filter on the stick
+  (``stick_tau``, :mod:`intent.stick_filter`), which a tremor needs and a real driver does not
+  notice; :class:`DirectionLikelihood` and ``stick_tau=0`` keep the thesis's.
 * Figure 7.2 sets the random goal's third coordinate to phi_r*, an angle relative to the
   joystick; the goal's heading here is its bearing from the chair (the heading of a chair that
   drives straight there).
@@ -57,6 +62,7 @@ from qpctl.robots import Unicycle
 from qpctl.robots.joystick import to_box
 
 from .base import FreeSpace, ShortTermGoal, Surroundings
+from .stick_filter import StickFilter
 
 Array = NDArray[np.float64]
 
@@ -103,6 +109,11 @@ class GoalParams:
     cut_sector_at_d_max : draw random goals below d_max only (module docstring).
     drop_passed : predict anew when the held goal has been passed, and leave passed known goals
         out (module docstring); False: the printed rule of 7.2.2.
+    stick_tau : time constant [s] of the low-pass filter on v_op before its direction is read
+        (:mod:`intent.stick_filter`, by the time stamps of ``Surroundings.t``); 0: none, the
+        thesis's instantaneous phi_t*. 0.2 s costs the real WHILL drivers nothing measurable
+        (while they turn, 0.955 of instants within 30 degrees of where the chair goes over 2 s
+        unfiltered, 0.954 filtered) and takes a 5 Hz tremor's swing to 0.16.
     """
 
     r_min: float = 1.5
@@ -120,18 +131,20 @@ class GoalParams:
     u_max: Array = field(default_factory=lambda: _limits()[1])
     cut_sector_at_d_max: bool = True
     drop_passed: bool = True
+    stick_tau: float = 0.2
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "known_goals", _readonly(self.known_goals, 3))
         object.__setattr__(self, "u_min", _readonly(self.u_min, 2)[0])
         object.__setattr__(self, "u_max", _readonly(self.u_max, 2)[0])
-        nums = [self.r_min, self.r_max, self.phi_r, self.d_min, self.d_max, self.D, self.delta, self.deadband]
+        nums = [self.r_min, self.r_max, self.phi_r, self.d_min, self.d_max, self.D, self.delta, self.deadband,
+                self.stick_tau]
         if not np.all(np.isfinite(nums)) or not np.all(np.isfinite(self.known_goals)):
             raise ValueError("goal params: every value must be finite")
         if not (0 < self.r_min < self.r_max and 0 < self.d_min < self.d_max and self.D > 0):
             raise ValueError("goal params: need 0 < r_min < r_max, 0 < d_min < d_max and D > 0")
-        if not (0 < self.phi_r <= np.pi and self.delta > 0 and 0 <= self.deadband < 1):
-            raise ValueError("goal params: need 0 < phi_r <= pi, delta > 0 and 0 <= deadband < 1")
+        if not (0 < self.phi_r <= np.pi and self.delta > 0 and 0 <= self.deadband < 1 and self.stick_tau >= 0):
+            raise ValueError("goal params: need 0 < phi_r <= pi, delta > 0, 0 <= deadband < 1 and stick_tau >= 0")
         if self.n_random < 0 or self.draws < 1:
             raise ValueError("goal params: n_random must be >= 0 and draws >= 1")
         if not (np.all(self.u_max > 0) and np.all(self.u_min < 0)):
@@ -413,7 +426,7 @@ def predict_goal(
     surroundings: Surroundings,
     previous: ShortTermGoal | None,
     rng: np.random.Generator,
-    likelihood: Likelihood = DirectionLikelihood(),
+    likelihood: Likelihood = FittedDirectionLikelihood(),
 ) -> ShortTermGoal:
     """The short-term goal at this instant (7.1) / (8.7), given the one held before.
 
@@ -443,19 +456,31 @@ def predict_goal(
 
 class ShortTermGoalPredictor:
     """The :class:`intent.base.GoalPredictor` of 7.2.2 / 8.5.2: holds the current goal between
-    ticks and draws random goals from the generator it was given."""
+    ticks, draws random goals from the generator it was given, and reads the stick through the
+    low-pass filter of ``params.stick_tau`` (a stick released into the deadband resets it)."""
 
     def __init__(self, params: GoalParams, rng: np.random.Generator,
-                 likelihood: Likelihood = DirectionLikelihood()) -> None:
+                 likelihood: Likelihood = FittedDirectionLikelihood()) -> None:
         self.params, self.rng, self.likelihood = params, rng, likelihood
+        self.stick = StickFilter(params.stick_tau)
         self.current: ShortTermGoal | None = None
 
     def predict(self, state: ArrayLike, v_op: ArrayLike, surroundings: Surroundings | None = None) -> ShortTermGoal:
+        around = Surroundings() if surroundings is None else surroundings
         self.current = predict_goal(
-            self.params, state, v_op, Surroundings() if surroundings is None else surroundings,
-            self.current, self.rng, self.likelihood,
+            self.params, state, self.filtered(around.t, v_op), around, self.current, self.rng, self.likelihood,
         )
         return self.current
 
+    def filtered(self, t: float, v_op: ArrayLike) -> Array:
+        """v_op through the stick filter; within the deadband it passes as it is (no direction)."""
+        p = self.params
+        u = np.asarray(v_op, dtype=float).reshape(2)
+        if not np.all(np.isfinite(u)) or np.hypot(*stick_from_command(u, p.u_min, p.u_max)) <= p.deadband:
+            self.stick.reset()
+            return u
+        return self.stick(t, u)
+
     def reset(self) -> None:
         self.current = None
+        self.stick.reset()

@@ -303,6 +303,7 @@ class BayesSpec(Strict):
     deadband: float = Field(_default(GoalParams, "deadband"), ge=0, lt=1)
     cut_sector_at_d_max: bool = _default(GoalParams, "cut_sector_at_d_max")
     drop_passed: bool = _default(GoalParams, "drop_passed")
+    stick_tau: float = Field(_default(GoalParams, "stick_tau"), ge=0)
     u_min: tuple[float, float] | None = None
     u_max: tuple[float, float] | None = None
 
@@ -338,15 +339,16 @@ class PlannerSpec(Strict):
 
 class IntentionSpec(Strict):
     """``intention``: the predictor (``bayes``, intent.goals; ``hindsight``, the baseline of
-    intent.hindsight), its ``params``, the likelihood of the bayes predictor (``direction``: (7.4)
-    corrected; ``fitted``: (7.4) with the real drivers' von Mises + uniform shape; ``learned``:
+    intent.hindsight), its ``params``, the likelihood of the bayes predictor (``fitted``, the
+    default: (7.4) with the real drivers' von Mises + uniform shape; ``direction``: (7.4)
+    corrected; ``learned``:
     exp(-theta^T f) of (8.6) with ``theta`` over the features of
     intent.irl.DEFAULT_FEATURES), the known goals, the planner, and ``confidence``: ``predicted``
     (P_g weighs the assistance, 7.2.3) or ``one`` (P_g = 1, the assistance of (7.8)-(7.9) alone)."""
 
     predictor: Literal["bayes", "hindsight"] = "bayes"
     params: dict[str, Any] = {}
-    likelihood: Literal["direction", "fitted", "learned"] = "direction"
+    likelihood: Literal["direction", "fitted", "learned"] = "fitted"
     theta: list[float] | None = None
     goals: GoalsSpec = GoalsSpec()
     planner: PlannerSpec = PlannerSpec()
