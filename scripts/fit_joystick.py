@@ -24,6 +24,10 @@ Prints one JSON object:
   candidate directions (nats; log(1/72) = -4.28 is a uniform guess), the median error of the
   most probable direction, and the share of instants where it is within 30 degrees; theta
   fitted on all drivers;
+* ``stick_filter``: the same e at H = 2 s with the stick read through the predictor's low-pass
+  filter (intent.stick_filter) at time constants 0-0.5 s: its spread (all instants and while
+  turning) and, while turning, the mean log density of the default fitted likelihood
+  (intent.goals.FittedDirectionLikelihood), which was fitted on the raw stick;
 * ``simulated_user``: per setting the magnitudes (forward deflection while driving, turn
   deflection while turning, the commands they give), the stick noise (the deviation from its own
   1-s moving mean while driving: standard deviation sigma, lag-1 correlation rho, correlation
@@ -48,9 +52,10 @@ from scipy.optimize import minimize
 from scipy.signal import lfilter
 from scipy.special import i0e
 
-from intent.goals import stick_direction
+from intent.goals import FittedDirectionLikelihood, stick_direction
 from intent.irl import FeatureMap, concatenate, fit_maxent, goal_probabilities, ring_demonstrations
 from intent.joystick_data import DT, Segment, parse_trace, trace_name, travel_directions
+from intent.stick_filter import StickFilter
 from qpctl.frames import wrap_angle
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "wheelchair_joystick"
@@ -61,6 +66,8 @@ EVAL_HORIZON = 2.0  # s, the "next 2 s of travel" of issue 11
 N_RING = 72
 MAX_LAG = 15  # steps (1.5 s)
 TURNING = 0.1  # |turn axis| from which an instant counts as turning
+STICK_TAUS = (0.0, 0.1, 0.2, 0.3, 0.5)  # s, the stick filter's time constants compared
+FIT = FittedDirectionLikelihood()
 
 
 def load(folder: Path) -> list[Segment]:
@@ -126,8 +133,22 @@ class Errors:
         return Errors(*(getattr(self, f)[m] for f in self.__dataclass_fields__))
 
 
-def direction_errors(segments: list[Segment], horizon: int, lag: int = 0) -> Errors:
-    """e at each usable instant: travel from k + lag over ``horizon`` steps vs the stick at k."""
+def filtered_axes(axes: np.ndarray, tau: float) -> np.ndarray:
+    """The stick through the predictor's filter (intent.stick_filter, reset in the deadband)."""
+    f = StickFilter(tau)
+    out = np.empty_like(axes)
+    for k, a in enumerate(axes):
+        if np.hypot(*a) <= DEADBAND:
+            f.reset()
+            out[k] = a
+        else:
+            out[k] = f(k * DT, a)
+    return out
+
+
+def direction_errors(segments: list[Segment], horizon: int, lag: int = 0, tau: float = 0.0) -> Errors:
+    """e at each usable instant: travel from k + lag over ``horizon`` steps vs the stick at k
+    (filtered with time constant ``tau``; the instants are those of the raw stick)."""
     parts = []
     for s in segments:
         if s.size <= horizon + lag:
@@ -135,7 +156,7 @@ def direction_errors(segments: list[Segment], horizon: int, lag: int = 0) -> Err
         travel, moved = travel_directions(s.poses[lag:], horizon, MIN_TRAVEL)
         n = travel.size
         axes = s.axes[:n]
-        stick = stick_direction(axes)
+        stick = stick_direction(filtered_axes(s.axes, tau)[:n] if tau > 0 else axes)
         ok = moved & (np.hypot(axes[:, 0], axes[:, 1]) > DEADBAND)
         parts.append((wrap_angle(travel - stick)[ok], stick[ok], travel[ok], np.hypot(*axes[ok].T),
                       np.abs(s.odom[:n, 0][ok]), np.full(ok.sum(), s.driver), np.abs(axes[ok, 1]) >= TURNING))
@@ -245,6 +266,22 @@ def likelihood_summary(err: Errors) -> dict:
             "held_out_zero_density_share": round(float(np.mean(~np.isfinite(ll))), 5),
             "params": _readable(name, p),
         }
+    return out
+
+
+def stick_filter_summary(segments: list[Segment]) -> dict:
+    """What the predictor's stick filter costs a real driver: e at H = 2 s with the stick
+    filtered, per time constant: its spread while turning and the held-out fitted likelihood's
+    mean log density (the von Mises + uniform of ``likelihood.turning``, fitted on the raw
+    stick, as intent.goals.FittedDirectionLikelihood uses it)."""
+    h = int(round(EVAL_HORIZON / DT))
+    out = {}
+    for tau in STICK_TAUS:
+        err = direction_errors(segments, h, tau=tau)
+        t = err.turning
+        out[f"{tau:g}s"] = {"all": spread(err.e), "turning": spread(err.e[t]),
+                            "turning_mean_log_density_fitted": round(float(np.mean(_mix_logpdf(
+                                err.e[t], FIT.kappa, FIT.uniform))), 4)}
     return out
 
 
@@ -414,6 +451,7 @@ def main(argv: list[str] | None = None) -> int:
         "speed": speed_summary(err2),
         "likelihood": lik,
         "maxent": maxent_summary(segments),
+        "stick_filter": stick_filter_summary(segments),
         "simulated_user": simulated_user(segments),
     }
     if args.figure is not None:

@@ -99,3 +99,34 @@ def test_real_traces_match_their_readme():
         assert np.corrcoef(turn, omega)[0, 1] > 0.92
         r = fit.fit_response([s for s in segs if s.level == level], 1, 1)
         assert r["gain"] == pytest.approx(omega_full, rel=0.1)
+
+
+def test_the_stick_filter_of_the_fit_is_the_predictors():
+    """scripts/fit_joystick.py reads the stick through intent.stick_filter as the predictor does:
+    unchanged at tau = 0, reset in the deadband, first order by the 10 Hz time stamps."""
+    fit = load_script("fit_joystick")
+    axes = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
+    assert np.array_equal(fit.filtered_axes(axes, 0.0), axes)
+    out = fit.filtered_axes(axes, 0.2)
+    assert np.array_equal(out[[0, 1, 3, 4]], axes[[0, 1, 3, 4]])  # a push after a release starts from itself
+    assert out[2] == pytest.approx([1.0, 0.0])
+
+
+@pytest.mark.skipif(not HAVE_DATA, reason=f"WHILL joystick traces not found at {DATA}")
+def test_the_predictors_stick_filter_costs_the_real_drivers_almost_nothing():
+    """intent.goals.GoalParams.stick_tau (0.2 s) on the real traces: while they turn, the share of
+    instants whose stick points within 30 degrees of where the chair goes over the next 2 s drops
+    by less than half a point, where a filter of 1 s costs several."""
+    from intent.goals import GoalParams
+
+    fit = load_script("fit_joystick")
+    segs = fit.load(DATA)
+    h = int(round(2.0 / DT))
+
+    def within(tau):
+        e = fit.direction_errors(segs, h, tau=tau)
+        return float(np.mean(np.abs(e.e[e.turning]) <= np.radians(30)))
+
+    raw, default, heavy = within(0.0), within(GoalParams().stick_tau), within(1.0)
+    assert raw - default < 0.005
+    assert raw - heavy > 0.01
