@@ -134,7 +134,9 @@ class Errors:
 
 
 def filtered_axes(axes: np.ndarray, tau: float) -> np.ndarray:
-    """The stick through the predictor's filter (intent.stick_filter, reset in the deadband)."""
+    """The stick through the predictor's filter (intent.stick_filter, reset in the deadband).
+    The predictor filters the command v_op; ``to_box`` maps the stick to it linearly in each
+    half-plane, so the two agree while each axis keeps its sign."""
     f = StickFilter(tau)
     out = np.empty_like(axes)
     for k, a in enumerate(axes):

@@ -116,7 +116,8 @@ def test_the_stick_filter_of_the_fit_is_the_predictors():
 def test_the_predictors_stick_filter_costs_the_real_drivers_almost_nothing():
     """intent.goals.GoalParams.stick_tau (0.2 s) on the real traces: while they turn, the share of
     instants whose stick points within 30 degrees of where the chair goes over the next 2 s drops
-    by less than half a point, where a filter of 1 s costs several."""
+    by less than half a point (0.9548 to 0.9541), where a filter of 1 s costs more than one
+    (0.9383)."""
     from intent.goals import GoalParams
 
     fit = load_script("fit_joystick")
