@@ -189,6 +189,11 @@ def stick_from_command(v_op: ArrayLike, u_min: Array, u_max: Array) -> Array:
     return np.where(u >= 0.0, u / u_max, -u / u_min)
 
 
+def stick_released(v_op: ArrayLike, u_min: Array, u_max: Array, deadband: float) -> bool:
+    """Whether the stick that gives ``v_op`` is within the deadband (no direction)."""
+    return bool(np.hypot(*stick_from_command(v_op, u_min, u_max)) <= deadband)
+
+
 def command_from_stick(axes: ArrayLike, u_min: Array, u_max: Array) -> Array:
     """v_op of a deflection: ``qpctl.robots.joystick.to_box``."""
     return to_box(np.asarray(axes, dtype=float).reshape(2), u_min, u_max)
@@ -476,7 +481,7 @@ class ShortTermGoalPredictor:
         """v_op through the stick filter; within the deadband it passes as it is (no direction)."""
         p = self.params
         u = np.asarray(v_op, dtype=float).reshape(2)
-        if not np.all(np.isfinite(u)) or np.hypot(*stick_from_command(u, p.u_min, p.u_max)) <= p.deadband:
+        if not np.all(np.isfinite(u)) or stick_released(u, p.u_min, p.u_max, p.deadband):
             self.stick.reset()
             return u
         return self.stick(t, u)

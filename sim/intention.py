@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from intent.base import ShortTermGoal, Surroundings
 from intent.goals import (CostLikelihood, DirectionLikelihood, FittedDirectionLikelihood, GoalParams,
-                          ShortTermGoalPredictor, meeting_goals, stick_from_command)
+                          ShortTermGoalPredictor, meeting_goals, stick_released)
 from intent.hindsight import HindsightParams, HindsightPredictor
 from intent.irl import FeatureMap, LinearCost
 from planners.base import Planner
@@ -186,7 +186,7 @@ class IntentionLoop:
         s = self.setup
         p = s.goal_params or GoalParams()
         lim = s.limits
-        return bool(np.hypot(*stick_from_command(v_op, lim[0], lim[1])) <= p.deadband)
+        return stick_released(v_op, lim[0], lim[1], p.deadband)
 
     def known_goals(self, pose: Array) -> Array:
         """The known goals at this tick seen from ``pose`` (module docstring)."""

@@ -62,6 +62,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -106,9 +107,10 @@ class RiskModel:
         if not (math.isfinite(self.wall_margin) and self.wall_margin >= 0):
             raise ValueError("risk model: wall_margin must be finite and >= 0")
 
-    @property
+    @cached_property
     def walls_footprint(self) -> Footprint:
-        """The footprint static obstacles are tested against: grown by ``wall_margin``."""
+        """The footprint static obstacles are tested against: grown by ``wall_margin`` (built
+        once per model, not on every batch of nodes)."""
         return self.footprint.grown(self.wall_margin)
 
 
